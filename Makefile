@@ -1,0 +1,60 @@
+# hlwnet_ros: set-up, tests and the demo. `make test` and `make demo` each build everything
+# they need on a fresh machine (a .venv with the pinned dependencies, the package in
+# editable mode); later runs reuse the .venv until requirements*.txt or setup.* change.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+DEPS_STAMP := $(VENV)/.deps-stamp
+TRAIN_STAMP := $(VENV)/.train-deps-stamp
+
+# Extra set-up that `make test` needs; set to `train-venv` once tests need torch.
+TRAIN_DEPS ?=
+
+# The SINR-map disk cache of test runs stays inside the repo (git-ignored), so CI's cache
+# neither leaks into nor reads from the user's.
+TEST_CACHE_DIR := $(CURDIR)/.cache/hlwnet
+
+PYTEST_ARGS ?= -q
+
+.PHONY: help venv train-venv test demo lint clean distclean
+
+help:
+	@echo 'make demo        set up .venv, then run a 20-UE, 5 s game-theory simulation'
+	@echo 'make test        set up .venv, then run the whole test suite'
+	@echo 'make venv        create .venv with requirements.txt and the package (editable)'
+	@echo 'make train-venv  venv plus requirements-train.txt (torch, CPU)'
+	@echo 'make lint        flake8 and pep257 checks (the ament lint tests)'
+	@echo 'make clean       remove build outputs and caches (keeps .venv)'
+	@echo 'make distclean   clean, and remove .venv'
+
+venv: $(DEPS_STAMP)
+
+$(DEPS_STAMP): requirements.txt setup.py setup.cfg
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install --disable-pip-version-check -q -r requirements.txt
+	$(PIP) install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	touch $@
+
+train-venv: $(TRAIN_STAMP)
+
+$(TRAIN_STAMP): $(DEPS_STAMP) requirements-train.txt
+	$(PIP) install --disable-pip-version-check -q -r requirements-train.txt
+	touch $@
+
+test: venv $(TRAIN_DEPS)
+	HLWNET_CACHE_DIR=$(TEST_CACHE_DIR) $(PY) -m pytest $(PYTEST_ARGS) test
+
+demo: venv
+	$(VENV)/bin/hlwnet simulate --ues 20 --duration 5 --policy gt --interval 0.5 --speed 2
+
+lint: venv
+	$(PY) -m pytest -q -m linter test
+
+clean:
+	rm -rf build dist *.egg-info .pytest_cache .hypothesis .cache
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,69 @@
+"""``hlwnet bench atcnn``: ATCNN inference time, numpy and torch side by side.
+
+Rows (``ues`` = 100 UEs, the shipped model, one BLAS/torch thread as in a node process):
+
+* ``atcnn-single`` / ``atcnn-single-torch``: one decision (one target UE), microseconds;
+* ``atcnn-batched`` / ``atcnn-batched-torch``: every UE of the snapshot decided in one
+  call, microseconds per UE (``total_us`` gives the whole call).
+
+Targets: <= 60 us single, <= 5 us per UE batched (paper, MATLAB: 120-184 us per decision).
+"""
+
+import numpy as np
+
+from hlwnet_ros.bench.timing import measure, row
+
+N_UES = 100
+THREADS = 1
+
+
+def snapshot(sc, n_ues: int = N_UES, seed: int = 0) -> tuple:
+    """A random static snapshot ``(sinr_db, rates_mbps)`` (positions uniform, traffic model)."""
+    from hlwnet_ros.physics.channel import make_channel
+    from hlwnet_ros.traffic import draw_rates
+
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform((0, 0), (sc.room_length_m, sc.room_width_m), size=(n_ues, 2))
+    return make_channel(sc).sinr_db(xy), draw_rates(sc, n_ues, rng)
+
+
+def run(quick: bool = False) -> list:
+    """Time numpy and torch ATCNN inference; returns the benchmark rows."""
+    from threadpoolctl import threadpool_limits
+
+    from hlwnet_ros.learning import atcnn_torch
+    from hlwnet_ros.learning.atcnn_inference import AtcnnModel
+    from hlwnet_ros.learning.model_files import load_model
+    from hlwnet_ros.scenario import load_scenario
+
+    sc = load_scenario('ji2024')
+    model = AtcnnModel.load(None, sc)
+    arrays, _ = load_model(model.path, 'atcnn', sc)
+    sinr, rates = snapshot(sc)
+    target = N_UES // 2
+    repeats = 20 if quick else 300
+    torch_fns = atcnn_torch.torch_decision_fns(arrays, sinr, rates, target)
+    old = atcnn_torch.set_threads(THREADS)
+    try:
+        with threadpool_limits(THREADS):
+            single = measure(lambda: model.decide_one(sinr, rates, target), repeats=repeats)
+            single_t = measure(torch_fns['single'], repeats=repeats)
+            batched = measure(lambda: model.decide_all(sinr, rates), repeats=repeats // 3)
+            batched_t = measure(torch_fns['batched'], repeats=repeats // 3)
+    finally:
+        atcnn_torch.set_threads(old)
+    return [row('atcnn-single', N_UES, single, threads=THREADS, unit='us per decision'),
+            row('atcnn-single-torch', N_UES, single_t, threads=THREADS,
+                unit='us per decision'),
+            row('atcnn-batched', N_UES, per_ue(batched), threads=THREADS,
+                unit='us per UE', total_us=batched['median_us']),
+            row('atcnn-batched-torch', N_UES, per_ue(batched_t), threads=THREADS,
+                unit='us per UE', total_us=batched_t['median_us'])]
+
+
+def per_ue(timing: dict) -> dict:
+    """A timing of a whole-snapshot call scaled to microseconds per UE."""
+    out = dict(timing)
+    for key in ('median_us', 'min_us', 'max_us'):
+        out[key] = timing[key] / N_UES
+    return out

@@ -1,0 +1,48 @@
+"""Middleware for the node graph: a small rclpy-like API over rclpy or Cyclone DDS.
+
+::
+
+    from hlwnet_ros.middleware import Node, RELIABLE, get_message_type, spin
+
+    Ping = get_message_type('hlwnet_msgs/msg/Ping')
+
+    class Talker(Node):
+        def __init__(self, argv=None):
+            super().__init__('talker', argv=argv)
+            self.pub = self.create_publisher(Ping, '/chatter', RELIABLE(10))
+            self.create_timer(0.1, lambda: self.pub.publish(Ping(origin=self.get_name())))
+
+The backend is chosen once per process (:mod:`.backend`: ``HLWNET_MIDDLEWARE``, rclpy when
+importable, else Cyclone DDS) the first time ``Node``, ``spin`` & co. are looked up here, so
+importing the QoS profiles or the ``--ros-args`` parser alone loads no DDS library.
+"""
+
+from hlwnet_ros.middleware.futures import Future
+from hlwnet_ros.middleware.qos import (BEST_EFFORT, BEST_EFFORT_CLOCK, RELIABLE,
+                                       RELIABLE_KEEP_ALL, SERVICES, TRANSIENT_LOCAL_TOPOLOGY,
+                                       QoS)
+
+_BACKEND_NAMES = ('Node', 'spin', 'spin_once', 'spin_until_future_complete', 'shutdown',
+                  'init', 'ok', 'get_message_type', 'get_service_type')
+
+__all__ = ['BEST_EFFORT', 'BEST_EFFORT_CLOCK', 'Future', 'QoS', 'RELIABLE',
+           'RELIABLE_KEEP_ALL', 'SERVICES', 'TRANSIENT_LOCAL_TOPOLOGY', 'backend_name',
+           'run_node', *_BACKEND_NAMES]
+
+
+def backend_name() -> str:
+    """``'rclpy'`` or ``'cyclonedds'`` (see :func:`.backend.select`)."""
+    from hlwnet_ros.middleware.backend import load
+    return load().NAME
+
+
+def __getattr__(name):
+    if name in _BACKEND_NAMES:
+        from hlwnet_ros.middleware.backend import load
+        value = getattr(load(), name)
+        globals()[name] = value
+        return value
+    if name == 'run_node':
+        from hlwnet_ros.middleware.entry import run_node
+        return run_node
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

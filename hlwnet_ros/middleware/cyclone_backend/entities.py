@@ -1,0 +1,201 @@
+"""Publishers and subscriptions on Cyclone DDS, wire-compatible with ROS 2.
+
+A ROS topic ``/x`` is the DDS topic ``rt/x`` with the ROS type name, plain CDR and the
+``typehash=RIHS01_...;`` USER_DATA that rmw puts on every endpoint. Bytes are produced and
+consumed by the middleware's own codecs; cyclonedds-python only moves them
+(``ddspy_write`` / ``ddspy_take``), so its per-field Python serializer is never on the path.
+
+A subscription survives bad input: undecodable bytes, and messages its ``validate`` hook
+rejects, are dropped with a (rate-limited) warning; an exception in the callback is logged
+with its traceback and the loop goes on.
+"""
+
+import time
+import traceback
+
+from cyclonedds._clayer import ddspy_take, ddspy_write
+from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
+from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
+from cyclonedds.sub import DataReader
+from cyclonedds.util import duration
+
+from hlwnet_ros.middleware.cdr import CdrError
+from hlwnet_ros.middleware.exceptions import MiddlewareError
+from hlwnet_ros.middleware.names import dds_topic
+
+ANY_STATE = SampleState.Any | ViewState.Any | InstanceState.Any
+TAKE_BATCH = 256
+"""Samples taken per reader per wake-up (the condition stays set if more remain)."""
+MAX_BLOCKING_S = 10
+"""How long a reliable write may block on a full keep-all history before it fails."""
+LOG_EVERY_S = 1.0
+"""Minimum seconds between two warnings of one subscription about dropped messages."""
+_PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
+
+
+def dds_qos(qos, user_data='', writer=False):
+    """cyclonedds ``Qos`` mirroring rmw_cyclonedds' mapping of a ROS QoS profile."""
+    policies = [
+        Policy.Reliability.Reliable(max_blocking_time=duration(seconds=MAX_BLOCKING_S))
+        if qos.reliable else Policy.Reliability.BestEffort,
+        Policy.History.KeepAll if qos.keep_all else Policy.History.KeepLast(qos.depth),
+        Policy.Durability.TransientLocal if qos.transient_local else Policy.Durability.Volatile,
+        Policy.DataRepresentation(use_cdrv0_representation=True),
+    ]
+    if writer:
+        policies.append(Policy.WriterDataLifecycle(autodispose=False))
+    if user_data:
+        policies.append(Policy.Userdata(user_data.encode()))
+    return Qos(*policies)
+
+
+def write_bytes(writer_ref, data, what):
+    """Write one serialized sample (padded to 4 bytes as Cyclone expects)."""
+    ret = ddspy_write(writer_ref, data + _PAD[len(data) % 4])
+    if ret < 0:
+        raise MiddlewareError(f'writing on {what} failed (DDS return code {ret}); a reliable '
+                              f'reader may have stopped reading for {MAX_BLOCKING_S} s')
+
+
+def gid_of(entity) -> bytes:
+    """The 16-byte DDS GUID of an entity (what ``ros_discovery_info`` lists)."""
+    return entity.guid.bytes
+
+
+class Publisher:
+    """Publishes messages of one type on one topic.
+
+    If the type has a ``uint64 seq`` field, :meth:`publish` fills it with this publisher's
+    sequence number (1, 2, ...), so receivers and bags can count gaps.
+    """
+
+    def __init__(self, ctx, msg_type, fq_topic, qos):
+        self.msg_type = msg_type
+        self.topic_name = fq_topic
+        self.qos = qos
+        typename = msg_type.__msgtype__
+        topic = ctx.topic(dds_topic(fq_topic), typename)
+        user_data = f'typehash={ctx.registry.type_hash(typename)};'
+        self._writer = DataWriter(ctx.participant, topic, qos=dds_qos(qos, user_data, True))
+        self._ref = self._writer._ref
+        self.gid = gid_of(self._writer)
+        self._auto_seq = any(name == 'seq' and ft.kind == 'prim' and ft.name == 'uint64'
+                             and not ft.array for name, ft in msg_type._field_types)
+        self.seq = 0
+        """Sequence number of the last published message."""
+
+    def publish(self, msg) -> None:
+        """Serialize and send ``msg`` (an instance of this publisher's type)."""
+        if type(msg) is not self.msg_type:
+            raise TypeError(f'{self.topic_name} carries {self.msg_type.__msgtype__}, '
+                            f'not {type(msg).__name__}')
+        if self._auto_seq:
+            self.seq += 1
+            msg.seq = self.seq
+        write_bytes(self._ref, msg.serialize(), self.topic_name)
+
+    def publish_raw(self, data: bytes) -> None:
+        """Send already serialized CDR ``data`` (header included), e.g. from a bag."""
+        write_bytes(self._ref, bytes(data), self.topic_name)
+
+    def get_subscription_count(self) -> int:
+        """Number of matched readers."""
+        return self._writer.get_publication_matched_status().current_count
+
+
+class Subscription:
+    """Delivers the messages of one topic to ``callback(msg)`` from the spin loop.
+
+    Args:
+        ctx: the process :class:`~.context.Context`.
+        logger: where drops and callback errors are reported.
+        msg_type: message class.
+        fq_topic: fully qualified ROS topic name.
+        callback: ``callback(msg)``; with ``raw=True`` it gets the CDR bytes instead.
+        qos: :class:`~hlwnet_ros.middleware.qos.QoS`.
+        validate: optional ``validate(msg)`` returning ``None``/``True`` to accept, or
+            ``False``/a reason string to drop the message.
+        raw: deliver serialized bytes (a recorder writes them to a bag unchanged).
+    """
+
+    def __init__(self, ctx, logger, msg_type, fq_topic, callback, qos, validate=None,
+                 raw=False):
+        self.msg_type = msg_type
+        self.topic_name = fq_topic
+        self.qos = qos
+        self.callback = callback
+        self.validate = validate
+        self.raw = raw
+        self.received = 0
+        """Samples taken from DDS."""
+        self.dropped = 0
+        """Samples not delivered: undecodable or rejected by ``validate``."""
+        self.errors = 0
+        """Callbacks that raised."""
+        self._logger = logger
+        self._last_log = 0.0
+        typename = msg_type.__msgtype__
+        topic = ctx.topic(dds_topic(fq_topic), typename)
+        user_data = f'typehash={ctx.registry.type_hash(typename)};'
+        self._reader = DataReader(ctx.participant, topic, qos=dds_qos(qos, user_data))
+        self._ref = self._reader._ref
+        self.gid = gid_of(self._reader)
+        self._condition = ReadCondition(self._reader, ANY_STATE)
+        self._ctx = ctx
+        self._key = ctx.add_handler(self._condition, self._on_data)
+
+    def _on_data(self):
+        samples = ddspy_take(self._ref, ANY_STATE, TAKE_BATCH)
+        if isinstance(samples, int):
+            self._logger.error(f'taking samples on {self.topic_name} failed (code {samples})')
+            return
+        for data, info in samples:
+            if info.valid_data:
+                self.received += 1
+                self.dispatch(data)
+
+    def dispatch(self, data) -> None:
+        """Decode, validate and deliver one serialized sample."""
+        if self.raw:
+            msg = data
+        else:
+            try:
+                msg = self.msg_type.deserialize(data)
+            except CdrError as exc:
+                self._drop(str(exc))
+                return
+        if self.validate is not None:
+            try:
+                verdict = self.validate(msg)
+            except Exception as exc:  # noqa: BLE001 - a broken validator must not kill the loop
+                verdict = f'validator raised {exc!r}'
+            if verdict is not None and verdict is not True:
+                self._drop('rejected by validate' if verdict is False else str(verdict))
+                return
+        try:
+            self.callback(msg)
+        except Exception:  # noqa: BLE001 - report and keep spinning
+            self.errors += 1
+            self._rate_limited('error', f'callback for {self.topic_name} raised:\n'
+                                        f'{traceback.format_exc().rstrip()}')
+
+    def _drop(self, reason):
+        self.dropped += 1
+        self._rate_limited('warn', f'dropped a message on {self.topic_name}: {reason} '
+                                   f'({self.dropped} dropped so far)')
+
+    def _rate_limited(self, level, text):
+        now = time.monotonic()
+        if now - self._last_log >= LOG_EVERY_S:
+            self._last_log = now
+            getattr(self._logger, level)(text)
+
+    def get_publisher_count(self) -> int:
+        """Number of matched writers."""
+        return self._reader.get_subscription_matched_status().current_count
+
+    def destroy(self) -> None:
+        """Stop delivering and delete the DDS reader."""
+        self._ctx.remove_handler(self._key)
+        self._reader._delete(self._ref)

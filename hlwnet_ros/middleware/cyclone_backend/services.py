@@ -1,0 +1,243 @@
+"""ROS 2 services on Cyclone DDS in rmw_cyclonedds' wire format.
+
+A service ``/s`` is a request topic ``rq/sRequest`` and a reply topic ``rr/sReply``. Every
+request and reply body is preceded by rmw_cyclonedds' header ``{uint64 guid; int64 seq}``:
+the client puts its request writer's instance handle and a per-client counter there, the
+server copies the header into the reply, and the client keeps only replies carrying its
+own guid. Servers announce ``serviceid=``, clients ``clientid=`` in USER_DATA; like
+rmw_cyclonedds, a server holds a reply back until it has matched the reply reader of the
+client that asked (else the reply could be sent before the client can receive it).
+Interoperable with rmw_cyclonedds peers; rmw_fastrtps encodes request ids differently.
+"""
+
+import secrets
+import struct
+import time
+
+from cyclonedds._clayer import ddspy_take
+from cyclonedds.core import ReadCondition
+from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy
+from cyclonedds.sub import DataReader
+
+from hlwnet_ros.middleware.cdr import ENCAPSULATION_LE, CdrError
+from hlwnet_ros.middleware.cyclone_backend.entities import (ANY_STATE, TAKE_BATCH, dds_qos,
+                                                            gid_of, write_bytes)
+from hlwnet_ros.middleware.futures import Future
+from hlwnet_ros.middleware.names import dds_service_topics
+from hlwnet_ros.middleware.qos import SERVICES
+
+HEADER = struct.Struct('<Qq')
+BODY_OFFSET = 4 + HEADER.size
+"""Request/reply body offset: encapsulation header + request header."""
+GUID_MASK = 0xFFFF_FFFF_FFFF_FFFF
+HOLD_REPLY_S = 5.0
+"""How long a reply waits for the asking client's reply reader to match."""
+
+
+def _has_seq(msg_type):
+    return any(n == 'seq' and ft.name == 'uint64' and not ft.array
+               for n, ft in msg_type._field_types)
+
+
+def _user_data_value(endpoint, key):
+    """``value`` of ``key=value;`` in a matched endpoint's USER_DATA, or ``None``."""
+    if endpoint is None:
+        return None
+    try:
+        data = endpoint.qos[Policy.Userdata].data.decode(errors='replace')
+    except (KeyError, AttributeError):
+        return None
+    for item in data.split(';'):
+        name, sep, value = item.partition('=')
+        if sep and name == key:
+            return value
+    return None
+
+
+class _Endpoints:
+    """The request and reply DDS entities of one service or client."""
+
+    def __init__(self, ctx, srv_type, fq_name, id_key, request_writer):
+        self.ident = secrets.token_hex(16)
+        request_topic, reply_topic = dds_service_topics(fq_name)
+        user_data = f'typehash={srv_type.type_hash};{id_key}={self.ident};'
+        req = ctx.topic(request_topic, srv_type.Request.__msgtype__, request_header=True)
+        rep = ctx.topic(reply_topic, srv_type.Response.__msgtype__, request_header=True)
+        part = ctx.participant
+        if request_writer:
+            self.writer = DataWriter(part, req, qos=dds_qos(SERVICES, user_data, True))
+            self.reader = DataReader(part, rep, qos=dds_qos(SERVICES, user_data))
+        else:
+            self.reader = DataReader(part, req, qos=dds_qos(SERVICES, user_data))
+            self.writer = DataWriter(part, rep, qos=dds_qos(SERVICES, user_data, True))
+        self.gids = (gid_of(self.reader), gid_of(self.writer))
+        self.condition = ReadCondition(self.reader, ANY_STATE)
+
+    def take(self):
+        samples = ddspy_take(self.reader._ref, ANY_STATE, TAKE_BATCH)
+        return [] if isinstance(samples, int) else samples
+
+
+class Service:
+    """Serves ``callback(request, response) -> response`` on a service name."""
+
+    def __init__(self, ctx, logger, srv_type, fq_name, callback):
+        self.srv_type = srv_type
+        self.service_name = fq_name
+        self.callback = callback
+        self.served = 0
+        self.errors = 0
+        self._logger = logger
+        self._io = _Endpoints(ctx, srv_type, fq_name, 'serviceid', request_writer=False)
+        self._ctx = ctx
+        self._seq = 0
+        self._auto_seq = _has_seq(srv_type.Response)
+        self._client_of = {}
+        self._ready_clients = set()
+        self._held = []
+        self._key = ctx.add_handler(self._io.condition, self._on_requests)
+
+    @property
+    def gids(self):
+        """(request reader gid, reply writer gid)."""
+        return self._io.gids
+
+    def _on_requests(self):
+        for data, info in self._io.take():
+            if info.valid_data:
+                self._serve(data, info.publication_handle)
+
+    def _serve(self, data, publication):
+        try:
+            request = self.srv_type.Request.deserialize(data, BODY_OFFSET)
+        except CdrError as exc:
+            self._logger.warn(f'dropped a malformed request on {self.service_name}: {exc}',
+                              throttle_duration_sec=1.0)
+            return
+        try:
+            response = self.callback(request, self.srv_type.Response())
+            if type(response) is not self.srv_type.Response:
+                raise TypeError(f'the callback returned {response!r}, not a Response')
+        except Exception as exc:  # noqa: BLE001 - no reply; the client times out
+            self.errors += 1
+            self._logger.error(f'service {self.service_name} callback failed: {exc!r}')
+            return
+        if self._auto_seq:
+            self._seq += 1
+            response.seq = self._seq
+        buf = bytearray(ENCAPSULATION_LE)
+        buf += data[4:BODY_OFFSET]
+        response.serialize_into(buf)
+        self.served += 1
+        if self._client_ready(publication):
+            write_bytes(self._io.writer._ref, bytes(buf), self.service_name)
+        else:
+            self._held.append((time.monotonic() + HOLD_REPLY_S, bytes(buf), publication))
+            self._ctx.add_retry(self._send_held)
+
+    def _client_ready(self, publication) -> bool:
+        if publication not in self._client_of:
+            endpoint = self._io.reader.get_matched_publication_data(publication)
+            self._client_of[publication] = _user_data_value(endpoint, 'clientid')
+        client = self._client_of[publication]
+        if client is None or client in self._ready_clients:
+            return True  # a client without clientid: assume all is well (as rmw does)
+        for handle in self._io.writer.get_matched_subscriptions():
+            endpoint = self._io.writer.get_matched_subscription_data(handle)
+            found = _user_data_value(endpoint, 'clientid')
+            if found is not None:
+                self._ready_clients.add(found)
+        return client in self._ready_clients
+
+    def _send_held(self) -> bool:
+        keep = []
+        for deadline, data, publication in self._held:
+            if self._client_ready(publication) or time.monotonic() > deadline:
+                write_bytes(self._io.writer._ref, data, self.service_name)
+            else:
+                keep.append((deadline, data, publication))
+        self._held = keep
+        return bool(keep)
+
+
+class Client:
+    """Calls a service asynchronously: ``call_async(request) -> Future``."""
+
+    def __init__(self, ctx, logger, srv_type, fq_name):
+        self.srv_type = srv_type
+        self.service_name = fq_name
+        self._logger = logger
+        self._io = _Endpoints(ctx, srv_type, fq_name, 'clientid', request_writer=True)
+        self._guid = self._io.writer.instance_handle & GUID_MASK
+        self._guid_bytes = struct.pack('<Q', self._guid)
+        self._auto_seq = _has_seq(srv_type.Request)
+        self._seq = 0
+        self._pending = {}
+        self._key = ctx.add_handler(self._io.condition, self._on_replies)
+
+    @property
+    def gids(self):
+        """(reply reader gid, request writer gid)."""
+        return self._io.gids
+
+    def call_async(self, request) -> Future:
+        """Send ``request``; the future completes (from the spin loop) with the response."""
+        if type(request) is not self.srv_type.Request:
+            raise TypeError(f'{self.service_name} takes {self.srv_type.Request.__msgtype__}')
+        self._seq += 1
+        if self._auto_seq:
+            request.seq = self._seq
+        buf = bytearray(ENCAPSULATION_LE)
+        buf += HEADER.pack(self._guid, self._seq)
+        request.serialize_into(buf)
+        future = Future()
+        self._pending[self._seq] = future
+        try:
+            write_bytes(self._io.writer._ref, bytes(buf), self.service_name)
+        except Exception as exc:  # noqa: BLE001 - surfaces through the future
+            del self._pending[self._seq]
+            future.set_exception(exc)
+        return future
+
+    def _on_replies(self):
+        for data, info in self._io.take():
+            # Every client of the service sees every reply: check the guid before decoding.
+            if not info.valid_data or data[4:12] != self._guid_bytes:
+                continue
+            (seq,) = struct.unpack_from('<q', data, 12)
+            future = self._pending.pop(seq, None)
+            if future is None or future.done():
+                continue
+            try:
+                future.set_result(self.srv_type.Response.deserialize(data, BODY_OFFSET))
+            except CdrError as exc:
+                future.set_exception(exc)
+            except Exception:  # noqa: BLE001 - a done callback failed; keep spinning
+                self._logger.error(f'a done callback of {self.service_name} raised',
+                                   throttle_duration_sec=1.0)
+
+    def service_is_ready(self) -> bool:
+        """Whether a server's request reader and reply writer are both matched."""
+        return (self._io.writer.get_publication_matched_status().current_count > 0
+                and self._io.reader.get_subscription_matched_status().current_count > 0)
+
+    def wait_for_service(self, timeout_sec=None) -> bool:
+        """Block until :meth:`service_is_ready` (discovery runs in Cyclone's threads)."""
+        deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        while not self.service_is_ready():
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
+    def remove_pending_request(self, future) -> None:
+        """Forget a pending call (e.g. after a timeout); a late reply is then ignored."""
+        for seq, pending in list(self._pending.items()):
+            if pending is future:
+                del self._pending[seq]
+
+    @property
+    def pending_count(self) -> int:
+        """Calls sent whose reply has not arrived."""
+        return len(self._pending)

@@ -1,0 +1,119 @@
+"""Cyclone DDS discovery configuration: loopback-only unless the user says otherwise.
+
+By default every participant talks to 127.0.0.1 only (no multicast, unicast SPDP to the
+local participant ports) with room for :data:`MAX_PARTICIPANTS` participants on one host
+and domain: one simulator, 17 APs, up to 100 UE agents, the recorder, the controller and
+the orchestrator's probes need about 125 (ROS2_INTEROP.md section 4.2). Two settings found
+necessary for 100+ processes are included: SPDP every 5 s and a 300 s initial locator
+prune delay, so a lost first SPDP datagram does not separate two participants for good.
+
+Precedence: a ``CYCLONEDDS_URI`` the user set is left alone; else ``HLWNET_DDS_PEERS``
+(comma-separated hosts) gives an explicit multi-host configuration; else loopback.
+:func:`apply` must run before the first participant of the process is created.
+"""
+
+import os
+
+from hlwnet_ros.errors import ConfigError
+
+MAX_PARTICIPANTS = 150
+"""``MaxAutoParticipantIndex``: the hard limit of participants per host and domain."""
+
+SPDP_INTERVAL = '5s'
+"""Participant announcement period (Cyclone's default is 30 s)."""
+
+INITIAL_LOCATOR_PRUNE_DELAY = '300s'
+"""How long an unanswered peer address is kept (Cyclone's default is 30 s)."""
+
+PEERS_ENV = 'HLWNET_DDS_PEERS'
+URI_ENV = 'CYCLONEDDS_URI'
+
+
+def loopback_xml(max_participants: int = MAX_PARTICIPANTS) -> str:
+    """Cyclone XML for loopback-only discovery."""
+    return _xml(['127.0.0.1'], interface='127.0.0.1', max_participants=max_participants)
+
+
+def peers_xml(peers, max_participants: int = MAX_PARTICIPANTS) -> str:
+    """Cyclone XML for explicit unicast discovery of ``peers`` (multi-host, no multicast)."""
+    return _xml(peers, interface=None, max_participants=max_participants)
+
+
+def _xml(peers, interface, max_participants):
+    iface = (f'<Interfaces><NetworkInterface address="{interface}"/></Interfaces>'
+             if interface else '')
+    peer_list = ''.join(f'<Peer address="{p}"/>' for p in peers)
+    return ('<CycloneDDS><Domain id="any">'
+            f'<General>{iface}<AllowMulticast>false</AllowMulticast></General>'
+            '<Discovery><ParticipantIndex>auto</ParticipantIndex>'
+            f'<MaxAutoParticipantIndex>{max_participants}</MaxAutoParticipantIndex>'
+            f'<Peers>{peer_list}</Peers>'
+            f'<SPDPInterval>{SPDP_INTERVAL}</SPDPInterval>'
+            f'<InitialLocatorPruneDelay>{INITIAL_LOCATOR_PRUNE_DELAY}</InitialLocatorPruneDelay>'
+            '</Discovery></Domain></CycloneDDS>')
+
+
+def parse_peers(text: str):
+    """Hosts of ``HLWNET_DDS_PEERS`` (``'10.0.0.2, 10.0.0.3'``)."""
+    peers = [p.strip() for p in text.split(',') if p.strip()]
+    for peer in peers:
+        if any(c in peer for c in '<>"&\' '):
+            raise ConfigError(f'{PEERS_ENV}: invalid host {peer!r}')
+    if not peers:
+        raise ConfigError(f'{PEERS_ENV} is set but names no host; unset it for loopback')
+    return peers
+
+
+def describe(environ=None):
+    """``(mode, xml)`` the process would use: mode ``'user'``, ``'peers'`` or ``'loopback'``."""
+    env = os.environ if environ is None else environ
+    if env.get(PEERS_ENV):
+        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]))
+    else:
+        mode, xml = 'loopback', loopback_xml()
+    user = env.get(URI_ENV)
+    # A URI equal to ours was set by apply() (in this process or a parent): still ours.
+    if user and user != xml:
+        return 'user', user
+    return mode, xml
+
+
+def apply(environ=None) -> str:
+    """Set ``CYCLONEDDS_URI`` for this process unless the user set it; return the mode."""
+    env = os.environ if environ is None else environ
+    mode, xml = describe(env)
+    if mode != 'user':
+        env[URI_ENV] = xml
+    return mode
+
+
+def participant_limit(xml: str):
+    """``MaxAutoParticipantIndex`` in ``xml``, or ``None`` if it is not set there."""
+    tag = '<MaxAutoParticipantIndex>'
+    start = xml.find(tag)
+    if start < 0:
+        return None
+    end = xml.find('<', start + len(tag))
+    try:
+        return int(xml[start + len(tag):end].strip())
+    except ValueError:
+        return None
+
+
+def domain_id(environ=None) -> int:
+    """``ROS_DOMAIN_ID`` (default 0).
+
+    Raises:
+        ConfigError: not an integer in 0..232 (the range ROS 2 supports with Cyclone).
+    """
+    env = os.environ if environ is None else environ
+    text = env.get('ROS_DOMAIN_ID', '').strip()
+    if not text:
+        return 0
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise ConfigError(f'ROS_DOMAIN_ID must be an integer in [0, 232]; got {text!r}')
+    return value

@@ -1,0 +1,160 @@
+"""The ROS 2 graph on Cyclone DDS: ``ros_discovery_info`` and a discovery cache.
+
+ROS tools learn topics, types and endpoints from DDS builtin discovery, but node names
+only from the ``ros_discovery_info`` topic (type ``rmw_dds_common/msg/
+ParticipantEntitiesInfo``, reliable, transient-local, keep-last 1, no ``rt/`` prefix): each
+participant publishes its full node list with the 16-byte GUIDs of every node's readers
+and writers, again after every change. :class:`ParticipantInfo` does that for this process
+(so ``ros2 node list`` names our nodes); :class:`GraphCache` reads the same information
+from everyone (for ``count_publishers``, node lists and the orchestrator's "all matched"
+check). The cache is created only when a node asks, so plain agents pay nothing for it.
+"""
+
+from cyclonedds._clayer import ddspy_take
+from cyclonedds.builtin import (BuiltinDataReader, BuiltinTopicDcpsParticipant,
+                                BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription)
+from cyclonedds.core import InstanceState
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+
+from hlwnet_ros.middleware.cdr import CdrError
+from hlwnet_ros.middleware.cyclone_backend.entities import ANY_STATE, dds_qos, write_bytes
+from hlwnet_ros.middleware.names import ros_name_of
+from hlwnet_ros.middleware.qos import QoS
+
+TOPIC = 'ros_discovery_info'
+TYPE = 'rmw_dds_common/msg/ParticipantEntitiesInfo'
+WRITER_QOS = QoS('reliable', 'transient_local', 'keep_last', 1)
+READER_QOS = QoS('reliable', 'transient_local', 'keep_all', 1)
+"""Keep-all: the topic is keyless, so keep-last(1) would hold one sample for all peers."""
+_BATCH = 1024
+
+
+class ParticipantInfo:
+    """Publishes this participant's ``ros_discovery_info`` when its nodes change."""
+
+    def __init__(self, ctx):
+        reg = ctx.registry
+        self._ctx = ctx
+        self._info = reg.message_class(TYPE)
+        self._node_info = reg.message_class('rmw_dds_common/msg/NodeEntitiesInfo')
+        self._gid = reg.message_class('rmw_dds_common/msg/Gid')
+        topic = ctx.topic(TOPIC, TYPE)
+        user_data = f'typehash={reg.type_hash(TYPE)};'
+        self._writer = DataWriter(ctx.participant, topic,
+                                  qos=dds_qos(WRITER_QOS, user_data, writer=True))
+        self.participant_gid = ctx.participant.guid.bytes
+        self._dirty = True
+
+    def mark_dirty(self) -> None:
+        """Republish at the next :meth:`flush` (the loop flushes before every wait)."""
+        self._dirty = True
+
+    def flush(self) -> None:
+        """Publish the current node list if it changed."""
+        if not self._dirty or not self._ctx.ok:
+            return
+        self._dirty = False
+        entries = []
+        for node in self._ctx.nodes:
+            readers, writers = node.endpoint_gids()
+            entries.append(self._node_info(
+                node_namespace=node.get_namespace(), node_name=node.get_name(),
+                reader_gid_seq=[self._gid(data=g) for g in readers],
+                writer_gid_seq=[self._gid(data=g) for g in writers]))
+        msg = self._info(gid=self._gid(data=self.participant_gid),
+                         node_entities_info_seq=entries)
+        write_bytes(self._writer._ref, msg.serialize(), TOPIC)
+
+
+class GraphCache:
+    """What discovery knows about the domain: endpoints, participants, node names."""
+
+    def __init__(self, ctx):
+        reg = ctx.registry
+        self._info_type = reg.message_class(TYPE)
+        part = ctx.participant
+        self._pub_reader = BuiltinDataReader(part, BuiltinTopicDcpsPublication)
+        self._sub_reader = BuiltinDataReader(part, BuiltinTopicDcpsSubscription)
+        self._part_reader = BuiltinDataReader(part, BuiltinTopicDcpsParticipant)
+        user_data = f'typehash={reg.type_hash(TYPE)};'
+        self._info_reader = DataReader(part, ctx.topic(TOPIC, TYPE),
+                                       qos=dds_qos(READER_QOS, user_data))
+        self.writers = {}
+        """Endpoint GUID bytes -> (DDS topic, DDS type, participant GUID bytes)."""
+        self.readers = {}
+        self.participants = set()
+        self._nodes = {}
+
+    def refresh(self) -> None:
+        """Take everything discovery reported since the last call."""
+        self._take_endpoints(self._pub_reader, self.writers)
+        self._take_endpoints(self._sub_reader, self.readers)
+        for sample in _take_all(self._part_reader):
+            key = sample.key.bytes
+            if sample.sample_info.instance_state == InstanceState.Alive:
+                self.participants.add(key)
+            else:
+                self.participants.discard(key)
+                self._nodes.pop(key, None)
+        samples = ddspy_take(self._info_reader._ref, ANY_STATE, _BATCH)
+        for data, info in ([] if isinstance(samples, int) else samples):
+            if not info.valid_data:
+                continue
+            try:
+                msg = self._info_type.deserialize(data)
+            except CdrError:
+                continue
+            self._nodes[bytes(msg.gid.data)] = [
+                (n.node_name, n.node_namespace) for n in msg.node_entities_info_seq]
+
+    @staticmethod
+    def _take_endpoints(reader, table):
+        for sample in _take_all(reader):
+            key = sample.key.bytes
+            if sample.sample_info.instance_state == InstanceState.Alive and sample.topic_name:
+                table[key] = (sample.topic_name, sample.type_name, sample.participant_key.bytes)
+            else:
+                table.pop(key, None)
+
+    def count(self, dds_topic: str, writers: bool) -> int:
+        """Endpoints on ``dds_topic`` (writers or readers)."""
+        self.refresh()
+        table = self.writers if writers else self.readers
+        return sum(1 for topic, _, _ in table.values() if topic == dds_topic)
+
+    def node_names_and_namespaces(self):
+        """``[(name, namespace)]`` of the nodes of every live participant."""
+        self.refresh()
+        out = []
+        for gid, nodes in self._nodes.items():
+            if gid in self.participants:
+                out.extend(nodes)
+        return sorted(out, key=lambda item: (item[1], item[0]))
+
+    def topic_names_and_types(self):
+        """``[(ROS topic, [ROS types])]`` over every writer and reader."""
+        self.refresh()
+        found = {}
+        for topic, dds_type, _ in list(self.writers.values()) + list(self.readers.values()):
+            ros = ros_name_of(topic)
+            if ros and ros[0] == 'topic':
+                found.setdefault(ros[1], set()).add(_ros_type(dds_type))
+        return sorted((name, sorted(types)) for name, types in found.items())
+
+
+def _take_all(reader):
+    out = []
+    while True:
+        batch = reader.take(_BATCH)
+        out.extend(batch)
+        if len(batch) < _BATCH:
+            return out
+
+
+def _ros_type(dds_type: str) -> str:
+    """``pkg::msg::dds_::Name_`` -> ``pkg/msg/Name``."""
+    parts = dds_type.split('::')
+    if len(parts) == 4 and parts[2] == 'dds_' and parts[3].endswith('_'):
+        return f'{parts[0]}/{parts[1]}/{parts[3][:-1]}'
+    return dds_type

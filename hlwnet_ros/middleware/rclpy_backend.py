@@ -1,0 +1,287 @@
+"""The rclpy backend: the middleware API as a thin layer over a sourced ROS 2 install.
+
+Everything ROS does itself is left to rclpy (the rmw, ``--ros-args``, parameters
+services, ``/clock`` and ``use_sim_time``, logging, the graph). This layer only adds what the
+Cyclone backend promises too: the same parameter type checks and validators (a bad value
+is a :class:`~hlwnet_ros.errors.ConfigError`), ``validate`` hooks and exception-safe
+callbacks on subscriptions, automatic ``seq`` numbers, ``get_clock().now()`` in
+nanoseconds, and one single-threaded executor for every node of the process (``--compose``).
+Message types are the rosidl ones of a built ``hlwnet_msgs`` (``colcon build``).
+"""
+
+import sys
+import traceback
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.middleware import params as P
+from hlwnet_ros.middleware.graph_wait import GraphWaitMixin
+from hlwnet_ros.middleware.param_store import Parameter, validate_value
+from hlwnet_ros.middleware.qos import as_qos
+
+NAME = 'rclpy'
+_executor = None
+
+
+def get_message_type(name):
+    """rosidl message class for ``pkg/msg/Name`` (``hlwnet_msgs`` must be built)."""
+    from rosidl_runtime_py.utilities import get_message
+    try:
+        return get_message(name if name.count('/') == 2 else name.replace('/', '/msg/', 1))
+    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
+        raise ConfigError(f'message type {name!r} is not available to rclpy ({exc}); build '
+                          'msg_schemas/ with colcon and source install/setup.bash, or use '
+                          'HLWNET_MIDDLEWARE=cyclonedds') from None
+
+
+def get_service_type(name):
+    """rosidl service class for ``pkg/srv/Name``."""
+    from rosidl_runtime_py.utilities import get_service
+    try:
+        return get_service(name if name.count('/') == 2 else name.replace('/', '/srv/', 1))
+    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
+        raise ConfigError(f'service type {name!r} is not available to rclpy ({exc})') from None
+
+
+def to_profile(qos) -> QoSProfile:
+    """rclpy ``QoSProfile`` of a middleware :class:`~hlwnet_ros.middleware.qos.QoS`."""
+    qos = as_qos(qos)
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos.transient_local
+                    else DurabilityPolicy.VOLATILE),
+        history=HistoryPolicy.KEEP_ALL if qos.keep_all else HistoryPolicy.KEEP_LAST,
+        depth=max(qos.depth, 1))
+
+
+def _has_seq(msg_type):
+    return 'seq' in msg_type.get_fields_and_field_types()
+
+
+class _Clock:
+    """``now()`` in ns over an rclpy clock (so node code is backend-independent)."""
+
+    def __init__(self, clock, time_type):
+        self._clock = clock
+        self._time_type = time_type
+
+    @property
+    def uses_sim_time(self):
+        return self._clock.ros_time_is_active
+
+    def now(self) -> int:
+        return self._clock.now().nanoseconds
+
+    def now_msg(self):
+        return self._clock.now().to_msg()
+
+    def wall_msg(self):
+        import time
+        sec, nsec = divmod(time.time_ns(), 1_000_000_000)
+        return self._time_type(sec=sec, nanosec=nsec)
+
+
+class _Publisher:
+    def __init__(self, pub, msg_type):
+        self._pub, self.msg_type, self.seq = pub, msg_type, 0
+        self.topic_name = pub.topic_name
+        self._auto_seq = _has_seq(msg_type)
+
+    def publish(self, msg):
+        if self._auto_seq:
+            self.seq += 1
+            msg.seq = self.seq
+        self._pub.publish(msg)
+
+    def publish_raw(self, data):
+        self._pub.publish(bytes(data))
+
+    def get_subscription_count(self):
+        return self._pub.get_subscription_count()
+
+
+class _Client:
+    def __init__(self, client, srv_type):
+        self._client, self._seq = client, 0
+        self._auto_seq = _has_seq(srv_type.Request)
+        self.service_name = client.srv_name
+
+    def call_async(self, request):
+        self._seq += 1
+        if self._auto_seq:
+            request.seq = self._seq
+        return self._client.call_async(request)
+
+    def wait_for_service(self, timeout_sec=None):
+        return self._client.wait_for_service(timeout_sec=timeout_sec)
+
+    def service_is_ready(self):
+        return self._client.service_is_ready()
+
+    def remove_pending_request(self, future):
+        self._client.remove_pending_request(future)
+
+
+class Node(GraphWaitMixin):
+    """The middleware ``Node`` on rclpy (same constructor and methods as on Cyclone DDS)."""
+
+    def __init__(self, node_name, *, argv=None, namespace='', domain_id=None,
+                 parameter_overrides=None):
+        argv = sys.argv[1:] if argv is None else list(argv)
+        init(argv, domain_id)
+        from rclpy.parameter import Parameter as RosParameter
+        overrides = [RosParameter(k, value=v) for k, v in (parameter_overrides or {}).items()]
+        self._node = rclpy.create_node(node_name, namespace=namespace or None, cli_args=argv,
+                                       parameter_overrides=overrides)
+        _executor.add_node(self._node)
+        time_type = get_message_type('builtin_interfaces/msg/Time')
+        self._clock = _Clock(self._node.get_clock(), time_type)
+        self._fqn = self._node.get_fully_qualified_name()
+        self._declared = {}
+
+    def __getattr__(self, name):
+        # get_name, get_namespace, get_logger, count_publishers, ... come from rclpy.
+        node = self.__dict__.get('_node')
+        if node is None:
+            raise AttributeError(name)
+        return getattr(node, name)
+
+    def get_clock(self):
+        """Clock with ``now()`` in ns (sim time when ``use_sim_time``)."""
+        return self._clock
+
+    def declare_parameter(self, name, default, description='', validator=None):
+        """Declare through rclpy; type and validator checked as on the Cyclone backend."""
+        from rcl_interfaces.msg import ParameterDescriptor
+        P.check_name(name)
+        kind = P.type_name(default)
+        if name == 'use_sim_time' and self._node.has_parameter(name):
+            param = self._node.get_parameter(name)
+        else:
+            param = self._node.declare_parameter(
+                name, default, ParameterDescriptor(description=description,
+                                                   dynamic_typing=True))
+        value = P.coerce(param.value, kind)
+        if value is None:
+            raise ConfigError(f'parameter {name!r} of node {self._fqn} must be '
+                              f'{P.describe_type(kind)}; got {param.value!r}')
+        reason = validate_value(validator, value)
+        if reason is not None:
+            raise ConfigError(f'parameter {name!r} of node {self._fqn} = {value!r} is invalid: '
+                              f'{reason}')
+        result = Parameter(name, value, kind, description, 'rclpy')
+        self._declared[name] = result
+        return result
+
+    def get_parameter(self, name):
+        """A parameter declared through :meth:`declare_parameter`."""
+        return self._declared.get(name) or self._node.get_parameter(name)
+
+    def create_publisher(self, msg_type, topic, qos):
+        """Publisher that fills ``seq``."""
+        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
+        return _Publisher(self._node.create_publisher(msg_type, topic, to_profile(qos)), msg_type)
+
+    def create_subscription(self, msg_type, topic, callback, qos, *, validate=None, raw=False):
+        """Subscription whose callback errors and rejected messages are logged, not fatal."""
+        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
+        logger = self._node.get_logger()
+
+        def guarded(msg):
+            try:
+                verdict = None if validate is None else validate(msg)
+                if verdict is not None and verdict is not True:
+                    logger.warn(f'dropped a message on {topic}: {verdict}',
+                                throttle_duration_sec=1.0)
+                    return
+                callback(msg)
+            except Exception:  # noqa: BLE001 - keep the executor alive
+                logger.error(f'callback for {topic} raised:\n{traceback.format_exc()}',
+                             throttle_duration_sec=1.0)
+        return self._node.create_subscription(msg_type, topic, guarded, to_profile(qos), raw=raw)
+
+    def create_service(self, srv_type, srv_name, callback):
+        """Service; the response's ``seq`` is filled per server."""
+        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
+        counter = [0]
+        auto_seq = _has_seq(srv_type.Response)
+
+        def serve(request, response):
+            response = callback(request, response)
+            if auto_seq:
+                counter[0] += 1
+                response.seq = counter[0]
+            return response
+        return self._node.create_service(srv_type, srv_name, serve)
+
+    def create_client(self, srv_type, srv_name):
+        """Client whose requests get ``seq`` filled."""
+        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
+        return _Client(self._node.create_client(srv_type, srv_name), srv_type)
+
+    def create_timer(self, timer_period_sec, callback):
+        """Timer on the node's ROS clock."""
+        return self._node.create_timer(timer_period_sec, callback)
+
+    def count_services(self, srv_name):
+        """1 if a server of ``srv_name`` is known to the graph, else 0."""
+        fq = self._node.resolve_service_name(srv_name)
+        return int(any(name == fq for name, _ in self._node.get_service_names_and_types()))
+
+    def unused_parameter_overrides(self):
+        """Not tracked on rclpy (rclpy keeps overrides internally)."""
+        return []
+
+    def _spin_once(self, timeout_sec):
+        _executor.spin_once(timeout_sec=timeout_sec)
+
+    def destroy_node(self):
+        """Remove from the executor and destroy the rclpy node."""
+        _executor.remove_node(self._node)
+        self._node.destroy_node()
+
+
+def init(argv=None, domain_id=None):
+    """``rclpy.init`` once per process, and the shared executor."""
+    global _executor
+    if not rclpy.ok():
+        # Global ROS args (--log-level) come from the first node's command line.
+        rclpy.init(args=['hlwnet'] + list(argv or []), domain_id=domain_id)
+    if _executor is None:
+        _executor = SingleThreadedExecutor()
+    return _executor
+
+
+def ok():
+    """Whether rclpy is initialised."""
+    return rclpy.ok()
+
+
+def spin_once(node=None, timeout_sec=None):
+    """Run ready callbacks of every node of the process."""
+    if _executor is not None:
+        _executor.spin_once(timeout_sec=timeout_sec)
+
+
+def spin(node=None):
+    """Spin every node of the process until shutdown."""
+    if _executor is not None:
+        _executor.spin()
+
+
+def spin_until_future_complete(node, future, timeout_sec=None):
+    """Spin until ``future`` completes; return ``future.done()``."""
+    _executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
+    return future.done()
+
+
+def shutdown():
+    """Destroy the executor and shut rclpy down."""
+    global _executor
+    if _executor is not None:
+        _executor.shutdown()
+        _executor = None
+    rclpy.try_shutdown()

@@ -1,0 +1,95 @@
+"""MS-ATCNN (paper Alg. 1): per UE, ATCNN picks the host and an MSNN the next update interval.
+
+At each of its own update instants t0 a UE k
+
+1. runs ATCNN on the network as it knows it (``x_O``: every UE's SINR and rate, with
+   ``--condition-info oracle`` the others' true current state, with ``last-reported`` each
+   one's state as of its own last update; the engine builds that
+   :class:`~hlwnet_ros.policies.base.Observation`) and gets its host y_k;
+2. hands over if y_k differs from its previous host (the engine applies the host);
+3. runs the MSNN of y_k's AP type (I..IV) on z_k = [SINR to y_k, theta, speed] at t0
+   (:mod:`~hlwnet_ros.learning.msnn_features`), giving T_k;
+4. is due again at t0 + T_k (``Decision.next_interval_s``).
+
+The MSNN input and type are those of the host ATCNN has just chosen, as in Alg. 1 and as in
+the labels (AP type = ATCNN's host at t0). The authors' loop refreshed every interval with
+the state of the *last* UE (a stale loop variable ``i`` for ``j``, MODEL.md §8.3); here each
+UE's interval comes from its own state (bug fixed), and ATCNN runs only for the UEs that are
+due, not for all of them at every single update.
+
+Options (``PolicyContext.options``): ``msnn_criterion`` = ``paper`` (default) | ``ji2024``
+(which shipped MSNNs), ``msnn_models`` (folder of ``msnn_*.npz``, default the shipped one),
+``atcnn_model`` (ATCNN file, default the shipped one of the scenario).
+"""
+
+import numpy as np
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.learning.atcnn_inference import AtcnnModel
+from hlwnet_ros.learning.msnn_features import msnn_features
+from hlwnet_ros.learning.msnn_inference import MsnnSet
+from hlwnet_ros.learning.msnn_labels import CRITERIA
+from hlwnet_ros.physics.geometry import ap_positions, ap_types
+from hlwnet_ros.policies.base import Decision, Observation, Policy, PolicyContext
+
+#: The authors' runtimes used as decision delays (mytopo): ATCNN 2 ms, MSNN 164 us, seconds.
+JI2024_ATCNN_RUNTIME_S = 0.002
+JI2024_MSNN_RUNTIME_S = 0.000164
+#: From this many due UEs on, one batched ATCNN pass over all UEs beats per-UE passes.
+BATCH_FROM_UES = 8
+
+
+class MsAtcnnPolicy(Policy):
+    """User-centric MS-ATCNN: ATCNN host decisions with MSNN update intervals per UE."""
+
+    name = 'ms-atcnn'
+    summary = ('MS-ATCNN (paper Alg. 1): per UE, ATCNN picks the host and the MSNN of its '
+               'AP type the next update interval')
+    schedule = 'user'
+
+    def __init__(self, ctx: PolicyContext, atcnn=None, msnn: MsnnSet = None):
+        """Load ATCNN and the four MSNNs of the chosen criterion (errors name the file).
+
+        Args:
+            ctx: the policy context (options in the module docstring).
+            atcnn: an object with ``decide_all`` / ``decide_one`` like
+                :class:`AtcnnModel`, instead of loading one (tests, nodes).
+            msnn: an :class:`MsnnSet` instead of loading the criterion's files.
+        """
+        super().__init__(ctx)
+        criterion = ctx.options.get('msnn_criterion', 'paper')
+        if criterion not in CRITERIA:
+            raise ConfigError(f'--msnn-criterion must be one of {" | ".join(CRITERIA)}; '
+                              f'got {criterion!r}')
+        self.criterion = criterion
+        self.atcnn = atcnn if atcnn is not None else AtcnnModel.load(
+            ctx.options.get('atcnn_model'), self.scenario)
+        self.msnn = msnn if msnn is not None else MsnnSet.load(
+            criterion, ctx.options.get('msnn_models'), self.scenario)
+        self.ap_xy = ap_positions(self.scenario)[:, :2]
+        self.ap_types = ap_types(self.scenario)
+        self.hosts = np.full(ctx.n_ues, -1, dtype=np.int64)
+        """(N,) each UE's host as of its last decision (-1 before its first)."""
+
+    def decide(self, obs: Observation, ues: np.ndarray) -> Decision:
+        """ATCNN host and MSNN interval for each due UE (Alg. 1, one pass per UE)."""
+        ues = np.asarray(ues, dtype=np.int64)
+        hosts = self._atcnn_hosts(obs, ues)
+        feats = msnn_features(obs.sinr_db[ues], obs.positions[ues], obs.velocities[ues],
+                              hosts, self.ap_xy)
+        intervals = self.msnn.predict(self.ap_types[hosts], feats)
+        previous = self.hosts[ues]
+        handovers = int(np.count_nonzero((previous >= 0) & (previous != hosts)))
+        self.hosts[ues] = hosts
+        return Decision(hosts=hosts, next_interval_s=intervals,
+                        info={'handovers': handovers, 'msnn_criterion': self.criterion})
+
+    def _atcnn_hosts(self, obs: Observation, ues: np.ndarray) -> np.ndarray:
+        if len(ues) >= BATCH_FROM_UES:
+            return self.atcnn.decide_all(obs.sinr_db, obs.rates_mbps)[ues]
+        return np.array([self.atcnn.decide_one(obs.sinr_db, obs.rates_mbps, int(k))
+                         for k in ues], dtype=np.int64)
+
+    def ji2024_runtime_s(self, n_ues: int) -> float:
+        """The authors' ATCNN + MSNN runtime per update (2 ms + 164 us), seconds."""
+        return JI2024_ATCNN_RUNTIME_S + JI2024_MSNN_RUNTIME_S

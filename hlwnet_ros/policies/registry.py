@@ -1,0 +1,61 @@
+"""Policy names -> classes, imported lazily so that listing names stays cheap.
+
+Each entry is ``name: ('module:Class', one-line summary)``. A module is imported only when
+its class is asked for (:func:`get_policy_class`), so GT's numba and the ATCNN family's
+weights load only for the runs that use them. Later policies (``atcnn``, ``ms-atcnn``,
+``atcnn-lr``, ``rnn-atcnn``) add one line each to :data:`POLICIES`.
+"""
+
+import importlib
+
+from hlwnet_ros.errors import ConfigError
+
+#: name -> ('module:Class', summary)
+POLICIES = {
+    'sss': ('hlwnet_ros.policies.sss:SssPolicy',
+            'signal strength strategy: every UE joins the AP with the highest SINR'),
+    'sss-ttt': ('hlwnet_ros.policies.sss_ttt:SssTttPolicy',
+                'SSS with the standard handover: switch after the best AP beats the host by '
+                'the hysteresis for the time-to-trigger (1 dB, 160 ms)'),
+    'gt': ('hlwnet_ros.policies.game_theory:GtPolicy',
+           'game-theory load balancing (wang2017load): mutations from SSS towards the best '
+           'mean satisfaction over the N_f strongest APs'),
+    'atcnn': ('hlwnet_ros.policies.atcnn:AtcnnPolicy',
+              'ATCNN (target/condition neural net trained on GT labels) for all UEs every '
+              '--interval'),
+    'ms-atcnn': ('hlwnet_ros.policies.ms_atcnn:MsAtcnnPolicy',
+                 'MS-ATCNN (paper Alg. 1): per UE, ATCNN picks the host and the MSNN of the '
+                 "host's AP type picks the next update interval"),
+}
+
+
+def policy_names() -> list:
+    """Registered policy names, sorted."""
+    return sorted(POLICIES)
+
+
+def policy_summary(name: str) -> str:
+    """The one-line summary of a registered policy (no import)."""
+    return _entry(name)[1]
+
+
+def get_policy_class(name: str):
+    """Import and return the :class:`~hlwnet_ros.policies.base.Policy` subclass for ``name``.
+
+    Raises:
+        ConfigError: ``name`` is not registered (the message lists the registered names).
+    """
+    target = _entry(name)[0]
+    module_name, class_name = target.split(':')
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+def make_policy(name: str, ctx):
+    """Build the policy ``name`` for one run from its :class:`~.base.PolicyContext`."""
+    return get_policy_class(name)(ctx)
+
+
+def _entry(name: str) -> tuple:
+    if name not in POLICIES:
+        raise ConfigError(f'unknown policy {name!r}; choose from {", ".join(policy_names())}')
+    return POLICIES[name]

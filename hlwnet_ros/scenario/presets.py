@@ -1,0 +1,106 @@
+"""Named scenario presets and loading a scenario from a preset, a YAML file and overrides."""
+
+import dataclasses
+import os
+
+import yaml
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.scenario.config import Scenario
+
+#: The authors' published set-up (their code and saved SINR table, MODEL.md): the defaults
+#: of :class:`Scenario`. Their bugs are fixed, not copied (wall normals in the NLoS cosines).
+JI2024 = Scenario(name='ji2024')
+
+#: The paper's own equations: LiFi capacity (B/2)*log2(1 + e/(2*pi)*SINR) and interference
+#: from every other LiFi AP.
+PAPER = Scenario(name='paper', lifi_capacity='paper', lifi_interference='full')
+
+PRESETS = {'ji2024': JI2024, 'paper': PAPER}
+
+PRESET_SUMMARIES = {
+    'ji2024': "the authors' code and saved SINR table: Shannon 20 MHz for all APs, 4-colour "
+              'LiFi reuse, LoS cut at the FOV, uniform WiFi fading, SINR clipped to [-20, 70] dB',
+    'paper': "the paper's equations: LiFi capacity (B/2)log2(1+e/(2pi)SINR), interference "
+             'from all other LiFi APs',
+}
+
+
+def _coerce(name: str, text: str):
+    """Convert an ``--set field=value`` string to the field's type."""
+    types = {f.name: f.type for f in dataclasses.fields(Scenario)}
+    if name not in types:
+        raise ConfigError(f'unknown scenario field {name!r} (see `hlwnet scenario show ji2024`)')
+    kind = types[name]
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'cannot parse value for {name}: {text!r} ({exc})') from None
+    if kind in (float, 'float') and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if kind in (str, 'str') and not isinstance(value, str):
+        value = str(text)
+    return value
+
+
+def parse_overrides(items) -> dict:
+    """Parse ``['field=value', ...]`` into a dict of typed values."""
+    out = {}
+    for item in items or ():
+        if '=' not in item:
+            raise ConfigError(f'--set expects field=value, got {item!r}')
+        key, text = item.split('=', 1)
+        key = key.strip()
+        out[key] = _coerce(key, text.strip())
+    return out
+
+
+def load_scenario(name_or_file: str = 'ji2024', overrides=None) -> Scenario:
+    """Build a scenario from a preset name or a YAML file, then apply ``overrides``.
+
+    Args:
+        name_or_file: a preset name (``ji2024``, ``paper``) or a path to a YAML mapping of
+            field names to values; the mapping may name a ``base`` preset (default ji2024).
+        overrides: a dict of field values or a list of ``field=value`` strings.
+
+    Raises:
+        ConfigError: unknown preset, unreadable or malformed YAML, unknown field, or a value of
+            the wrong type or out of range (the message names the field).
+    """
+    if name_or_file in PRESETS:
+        base, values = PRESETS[name_or_file], {}
+    elif os.path.isfile(name_or_file):
+        try:
+            with open(name_or_file, encoding='utf-8') as fh:
+                values = yaml.safe_load(fh)
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(f'cannot read scenario file {name_or_file}: {exc}') from None
+        if values is None:
+            values = {}
+        if not isinstance(values, dict):
+            raise ConfigError(f'scenario file {name_or_file} must hold a mapping of fields')
+        base_name = values.pop('base', 'ji2024')
+        if base_name not in PRESETS:
+            raise ConfigError(f'{name_or_file}: unknown base preset {base_name!r}; '
+                              f'choose from {", ".join(PRESETS)}')
+        base = PRESETS[base_name]
+        values.setdefault('name', os.path.splitext(os.path.basename(name_or_file))[0])
+    else:
+        raise ConfigError(f'unknown scenario {name_or_file!r}: not a preset '
+                          f'({", ".join(PRESETS)}) nor an existing YAML file')
+    if isinstance(overrides, dict):
+        values.update(overrides)
+    else:
+        values.update(parse_overrides(overrides))
+    known = {f.name for f in dataclasses.fields(Scenario)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f'unknown scenario field(s): {", ".join(unknown)}')
+    for key, val in list(values.items()):
+        kind = next(f.type for f in dataclasses.fields(Scenario) if f.name == key)
+        if kind in (float, 'float') and isinstance(val, int) and not isinstance(val, bool):
+            values[key] = float(val)
+    try:
+        return dataclasses.replace(base, **values)
+    except TypeError as exc:
+        raise ConfigError(str(exc)) from None

@@ -1,0 +1,31 @@
+"""Shared pytest set-up: the repository on ``sys.path``, path fixtures, linter markers."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+
+def pytest_configure(config):
+    """Register the ament-style markers so ``-m linter`` works and nothing warns."""
+    config.addinivalue_line('markers', 'linter: marks tests as linter checks')
+    config.addinivalue_line('markers', 'flake8: marks tests checking for flake8 compliance')
+    config.addinivalue_line('markers', 'pep257: marks tests checking for PEP 257 compliance')
+    config.addinivalue_line('markers', 'copyright: marks tests checking copyright headers')
+
+
+@pytest.fixture(scope='session')
+def repo_root() -> Path:
+    """The repository root (the folder holding setup.py and package.xml)."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope='session')
+def shared_reference(repo_root) -> Path:
+    """``shared/reference`` beside the repository (the SINR oracle and the spec live there)."""
+    return Path(repo_root).parent / 'shared' / 'reference'
