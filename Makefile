@@ -9,8 +9,9 @@ PIP := $(PY) -m pip
 DEPS_STAMP := $(VENV)/.deps-stamp
 TRAIN_STAMP := $(VENV)/.train-deps-stamp
 
-# Extra set-up that `make test` needs; set to `train-venv` once tests need torch.
-TRAIN_DEPS ?=
+# Extra set-up that `make test` needs: the training tests need torch (CPU). They skip
+# cleanly without it, so `make test TRAIN_DEPS=` runs everything else without installing it.
+TRAIN_DEPS ?= train-venv
 
 # The SINR-map disk cache of test runs stays inside the repo (git-ignored), so CI's cache
 # neither leaks into nor reads from the user's.
@@ -22,7 +23,7 @@ PYTEST_ARGS ?= -q
 
 help:
 	@echo 'make demo        set up .venv, then run a 20-UE, 5 s game-theory simulation'
-	@echo 'make test        set up .venv, then run the whole test suite'
+	@echo 'make test        set up .venv (with torch for the training tests), run every test'
 	@echo 'make venv        create .venv with requirements.txt and the package (editable)'
 	@echo 'make train-venv  venv plus requirements-train.txt (torch, CPU)'
 	@echo 'make lint        flake8 and pep257 checks (the ament lint tests)'

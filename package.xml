@@ -15,6 +15,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <!-- the node graph's own interfaces: the sibling ament_cmake package in msg_schemas/ -->
+  <exec_depend>hlwnet_msgs</exec_depend>
 
   <!-- Python keys of the pure core (rosdep names) -->
   <exec_depend>python3-numpy</exec_depend>
@@ -23,7 +25,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- cyclonedds (Python), rosbags, mcap and mcap-ros2-support have no rosdep keys:
+  <!-- threadpoolctl, cyclonedds (Python), rosbags, mcap and mcap-ros2-support have no rosdep keys:
        they come from requirements.txt (pip). torch only for training (requirements-train.txt). -->
 
   <test_depend>ament_copyright</test_depend>

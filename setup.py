@@ -115,7 +115,7 @@ setup(
     cmdclass={'build_py': BuildPyWithBundles},
     python_requires='>=3.10',
     install_requires=['setuptools', 'numpy>=2.0', 'numba>=0.60', 'scipy>=1.13',
-                      'PyYAML>=6.0', 'tqdm>=4.60'],
+                      'PyYAML>=6.0', 'tqdm>=4.60', 'threadpoolctl>=3.0'],
     extras_require={
         'graph': ['cyclonedds>=0.10', 'rosbags>=0.10', 'mcap>=1.2', 'mcap-ros2-support>=0.5'],
         'plot': ['matplotlib>=3.8'],

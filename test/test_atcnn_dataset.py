@@ -118,3 +118,22 @@ def test_cli_dataset_train_evaluate_smoke(tmp_path):
     assert {'agreement', 'gt_self_agreement', 'throughput_ratio', 'per_ues'} <= set(result)
     with pytest.raises(ConfigError, match='--workers'):
         _cli(['dataset', 'atcnn', '--snapshots', '1', '--out', str(data), '--workers', '0'])
+
+
+def test_cli_parsers_import_nothing_heavy(repo_root):
+    import subprocess
+    import sys
+    code = ('import argparse, sys\n'
+            'from hlwnet_ros.cli import dataset, evaluate, train\n'
+            'sub = argparse.ArgumentParser().add_subparsers()\n'
+            'for m in (dataset, train, evaluate): m.add_parser(sub)\n'
+            'heavy = [m for m in ("torch", "numba", "hlwnet_ros.learning.msnn_dataset", '
+            '"hlwnet_ros.physics.channel") if m in sys.modules]\n'
+            'assert not heavy, heavy\n')
+    subprocess.run([sys.executable, '-c', code], check=True, cwd=repo_root)
+
+
+def test_msnn_subcommand_delegates_its_flags(capsys):
+    pytest.importorskip('hlwnet_ros.learning.msnn_dataset')
+    assert _cli(['dataset', 'msnn', '--help']) == 0
+    assert 'usage: hlwnet dataset msnn' in capsys.readouterr().out

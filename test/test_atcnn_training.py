@@ -75,13 +75,16 @@ def test_exported_model_matches_torch_and_run_training_writes_logs(tmp_path):
     (data / SETTINGS_FILE).write_text(json.dumps({**snaps.meta, 'snapshots': 30,
                                                   'shard_size': 30}))
     out = tmp_path / 'model.npz'
-    meta = run_training(data, out, TrainConfig(**{**FAST, 'epochs': 2}), progress=False)
+    meta = run_training(data, out, TrainConfig(**{**FAST, 'epochs': 2}), progress=False,
+                        command='hlwnet train atcnn --data DIR')
     assert meta['dataset']['samples'] == snaps.n_samples and meta['scenario_hash'] == 'test'
     assert meta['training']['epochs_run'] == 2 and 'val_accuracy' in meta['metrics']
     with open(tmp_path / 'model_train.csv', encoding='utf-8') as fh:
         rows = list(csv.DictReader(fh))
     assert [int(r['epoch']) for r in rows] == [1, 2]
     assert (tmp_path / 'model_train.png').stat().st_size > 1000
+    card = (tmp_path / 'model.md').read_text()
+    assert 'hlwnet train atcnn --data DIR' in card and f"{snaps.n_samples} target samples" in card
     from hlwnet_ros.learning.model_files import load_model
     arrays, _ = load_model(out, 'atcnn')
     model = AtcnnModel.load(out)
@@ -98,3 +101,19 @@ def test_bad_hyper_parameters_name_the_flag():
         check_config(TrainConfig(lr=0.0))
     with pytest.raises(ConfigError, match='--val-fraction'):
         check_config(TrainConfig(val_fraction=1.0))
+
+
+def test_card_evaluation_section_is_replaced(tmp_path):
+    from hlwnet_ros.learning import atcnn_card
+    row = {'agreement': 0.7, 'gt_self_agreement': 0.75, 'throughput_ratio': 0.95,
+           'sss_throughput_ratio': 0.3}
+    result = {**row, 'snapshots': 3, 'samples': 90, 'seed': 4, 'per_ues': {'10-19': row},
+              'done': {'agreement_needed': 0.65, 'agreement_ok': True,
+                       'throughput_ratio_ok': True}}
+    card = tmp_path / 'm.md'
+    card.write_text(f'# card\n\n{atcnn_card.EVAL_START}\nold\n{atcnn_card.EVAL_END}\ntail\n')
+    atcnn_card.update_evaluation(card, result, 'hlwnet evaluate atcnn')
+    atcnn_card.update_evaluation(card, {**result, 'seed': 5}, 'hlwnet evaluate atcnn')
+    text = card.read_text()
+    assert 'old' not in text and text.count(atcnn_card.EVAL_START) == 1
+    assert 'seed 5' in text and '| 10-19 | 0.7000 |' in text and text.endswith('tail\n')

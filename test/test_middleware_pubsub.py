@@ -212,16 +212,13 @@ def test_nodes_of_one_process_share_one_participant(cyclone):
     ping = nodes[0].context.registry.message_class('hlwnet_msgs/msg/Ping')
     pub = nodes[1].create_publisher(ping, '/x', qos.RELIABLE(1))
     sub = nodes[2].create_subscription(ping, '/x', lambda m: None, qos.RELIABLE(1))
-    info = nodes[0].context.participant_info
-    info.flush()
-    raw = []
     reader = cyclone.Node('reader', argv=[])
-    reader.create_subscription  # the graph cache reads ros_discovery_info itself
     assert reader.wait_for(lambda: {'ue_0', 'ue_1', 'ue_2', 'reader'} <=
                            set(reader.get_node_names()), 5.0)
     cache = reader.context.graph_cache()
     assert cache.writers[pub.gid][0] == 'rt/x' and cache.readers[sub.gid][0] == 'rt/x'
-    del raw
+    readers, writers = nodes[1].endpoint_gids()
+    assert writers == [pub.gid] and readers == []
 
 
 def test_malformed_bytes_are_dropped_not_fatal(cyclone):

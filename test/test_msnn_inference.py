@@ -4,21 +4,34 @@ import math
 
 import numpy as np
 import pytest
-import torch
 
 from hlwnet_ros.errors import ModelFileError
 from hlwnet_ros.learning.model_files import MODELS_DIR, save_model
-from hlwnet_ros.learning.msnn_features import FEATURES, movement_angle, msnn_features
+from hlwnet_ros.learning.msnn_features import (FEATURES, movement_angle, movement_angle_one,
+                                               msnn_features)
 from hlwnet_ros.learning.msnn_inference import AP_TYPES, MsnnModel, MsnnSet, model_name
-from hlwnet_ros.learning.msnn_torch import FoldedMsnnTorch, MsnnTorch, fold_arrays
 from hlwnet_ros.scenario import PRESETS
 
 SC = PRESETS['ji2024']
-torch.set_num_threads(1)  # tiny tensors: extra threads only spin on a shared machine
 
 
-def _trained_like_torch(seed: int, batchnorm: bool = True) -> MsnnTorch:
+def _torch():
+    torch = pytest.importorskip('torch')
+    torch.set_num_threads(1)  # tiny tensors: extra threads only spin on a shared machine
+    return torch
+
+
+def _random_arrays(seed: int = 0, n_in: int = 3) -> dict:
+    rng = np.random.default_rng(seed)
+    return {'w1': rng.normal(size=(16, n_in)), 'b1': rng.normal(size=16),
+            'w2': rng.normal(size=(4, 16)), 'b2': rng.normal(size=4),
+            'w3': rng.normal(size=(1, 4)), 'b3': rng.normal(size=1)}
+
+
+def _trained_like_torch(seed: int, batchnorm: bool = True):
     """A torch MSNN with non-trivial BatchNorm statistics (a few train-mode passes)."""
+    torch = _torch()
+    from hlwnet_ros.learning.msnn_torch import MsnnTorch
     torch.manual_seed(seed)
     net = MsnnTorch(3, batchnorm=batchnorm)
     with torch.no_grad():
@@ -44,6 +57,8 @@ def _raw_features(n, seed=0):
 @pytest.mark.parametrize('seed', [0, 1, 2])
 @pytest.mark.parametrize('batchnorm', [True, False])
 def test_folded_numpy_matches_torch(seed, batchnorm):
+    torch = _torch()
+    from hlwnet_ros.learning.msnn_torch import FoldedMsnnTorch, fold_arrays
     net = _trained_like_torch(seed, batchnorm)
     lo, span = np.array([-5.0, 0.0, 0.0]), np.array([65.0, math.pi, 10.0])
     model = MsnnModel(fold_arrays(net, lo, span), _meta())
@@ -61,10 +76,7 @@ def test_folded_numpy_matches_torch(seed, batchnorm):
 
 
 def test_numpy_kernel_matches_plain_numpy_forward():
-    rng = np.random.default_rng(5)
-    arrays = {'w1': rng.normal(size=(16, 3)), 'b1': rng.normal(size=16),
-              'w2': rng.normal(size=(4, 16)), 'b2': rng.normal(size=4),
-              'w3': rng.normal(size=(1, 4)), 'b3': rng.normal(size=1)}
+    arrays = _random_arrays(5)
     x = _raw_features(50)
     h = np.maximum(x @ arrays['w1'].T + arrays['b1'], 0.0)
     g = np.maximum(h @ arrays['w2'].T + arrays['b2'], 0.0)
@@ -81,14 +93,11 @@ def test_output_is_clipped_to_the_interval_range():
 
 
 def test_two_input_ablation_model():
-    net = _trained_like_torch(0)
-    net2 = MsnnTorch(2).eval()
-    arrays = fold_arrays(net2, np.zeros(2), np.ones(2))
-    model = MsnnModel(arrays, _meta(features=('sinr_db', 'speed_mps')))
+    model = MsnnModel(_random_arrays(1, n_in=2), _meta(features=('sinr_db', 'speed_mps')))
     assert model.predict(np.ones((3, 2))).shape == (3,)
+    assert model.predict_one(1.0, 1.0) == pytest.approx(model.predict(np.ones((1, 2)))[0])
     with pytest.raises(ValueError):
         model.predict(np.ones((3, 3)))
-    del net
 
 
 # --- features ----------------------------------------------------------------------------
@@ -102,6 +111,15 @@ def test_movement_angle_cases():
     left = movement_angle(pos[:1], np.array([[1.0, 1.0]]), ap[:1])
     right = movement_angle(pos[:1], np.array([[1.0, -1.0]]), ap[:1])
     assert left[0] == pytest.approx(math.pi / 4) and right[0] == pytest.approx(math.pi / 4)
+
+
+def test_scalar_angle_matches_the_vectorised_one():
+    rng = np.random.default_rng(3)
+    pos, vel, ap = (rng.uniform(-3, 3, (200, 2)) for _ in range(3))
+    vel[:5] = 0.0
+    ap[5:10] = pos[5:10]
+    one = [movement_angle_one(*p, *v, *a) for p, v, a in zip(pos, vel, ap)]
+    np.testing.assert_allclose(one, movement_angle(pos, vel, ap), atol=1e-12)
 
 
 def test_msnn_features_use_the_given_host():
@@ -118,8 +136,7 @@ def test_msnn_features_use_the_given_host():
 
 # --- model files -------------------------------------------------------------------------
 def _save_set(folder, criterion='paper', overrides=None):
-    net = _trained_like_torch(0)
-    arrays = fold_arrays(net, np.zeros(3), np.ones(3))
+    arrays = _random_arrays(0)
     for t in AP_TYPES:
         meta = _meta(t, criterion)
         meta.update((overrides or {}).get(t, {}))
@@ -167,7 +184,7 @@ def test_mismatched_model_file_names_the_file(tmp_path, override, message):
 
 
 def test_wrong_layer_shapes_name_the_file(tmp_path):
-    arrays = fold_arrays(_trained_like_torch(0), np.zeros(3), np.ones(3))
+    arrays = _random_arrays(0)
     arrays['w2'] = arrays['w2'][:, :8]
     path = save_model(tmp_path / 'odd.npz', arrays, _meta())
     with pytest.raises(ModelFileError, match='odd.npz'):
@@ -186,3 +203,14 @@ def test_shipped_models_load_for_ji2024(criterion):
         out = models.predict(np.full(100, t), x)
         assert np.all((out >= 0.01) & (out <= 2.0))
         assert np.ptp(out) > 0.0  # the shipped models respond to their inputs
+
+
+def test_bench_rows_have_the_documented_names():
+    from hlwnet_ros.bench import msnn as bench_msnn
+    model = MsnnModel(_random_arrays(2), _meta())
+    rows = bench_msnn._numpy_rows(model, quick=True)
+    assert [r['name'] for r in rows] == ['msnn-single', 'msnn-batched']
+    assert [r['ues'] for r in rows] == [1, 100]
+    batched = rows[1]
+    assert batched['median_us'] == pytest.approx(batched['total_us'] / 100)
+    assert all(r['min_us'] <= r['median_us'] <= r['max_us'] for r in rows)

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-import torch
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.learning import msnn_dataset, msnn_evaluation, train_msnn
@@ -14,8 +13,15 @@ from hlwnet_ros.learning.msnn_features import FEATURES
 from hlwnet_ros.learning.msnn_inference import MsnnModel, MsnnSet
 from hlwnet_ros.scenario import PRESETS
 
-torch.set_num_threads(1)
 SC = PRESETS['ji2024']
+
+
+@pytest.fixture
+def torch_one_thread():
+    """Skip without torch (``make test TRAIN_DEPS=``); one thread on the shared cores."""
+    torch = pytest.importorskip('torch')
+    torch.set_num_threads(1)
+    return torch
 
 
 def _synthetic(n_per_type=150, seed=0):
@@ -38,7 +44,7 @@ def _synthetic(n_per_type=150, seed=0):
     return data, meta
 
 
-def test_training_lowers_the_loss_and_is_deterministic():
+def test_training_lowers_the_loss_and_is_deterministic(torch_one_thread):
     data, _ = _synthetic()
     x = train_msnn.feature_matrix(data, FEATURES)
     val = train_msnn.split_by_group(train_msnn.ue_track_groups(data), 0.2, 0)
@@ -81,15 +87,24 @@ def _train_args(data_dir, out_dir, **extra):
     return parser.parse_args(argv)
 
 
-def test_train_evaluate_and_card_end_to_end(tmp_path, capsys):
+def test_train_evaluate_and_card_end_to_end(tmp_path, capsys, torch_one_thread):
     data, meta = _synthetic()
     msnn_dataset.save_labels(tmp_path / 'train', data, meta)
     test_data, test_meta = _synthetic(60, seed=9)
     msnn_dataset.save_labels(tmp_path / 'test', test_data, test_meta)
     models = tmp_path / 'models'
-    assert train_msnn.run_train(_train_args(tmp_path / 'train', models, lr=0.005)) == 0
+    assert train_msnn.run_train(_train_args(tmp_path / 'train', models, lr=0.005,
+                                            workers=2)) == 0
     assert len(list(models.glob('msnn_paper_*.npz'))) == 17
     MsnnSet.load('paper', models, SC)  # a complete, consistent per-type set
+    # One worker gives the same files as two (per-model seeds).
+    serial = tmp_path / 'serial'
+    train_msnn.run_train(_train_args(tmp_path / 'train', serial, lr=0.005, workers=1,
+                                     what='per-type'))
+    for t in (1, 2, 3, 4):
+        a = MsnnModel.load(models / f'msnn_paper_type{t}.npz')
+        b = MsnnModel.load(serial / f'msnn_paper_type{t}.npz')
+        np.testing.assert_array_equal(a.w1, b.w1)
 
     parser = argparse.ArgumentParser()
     msnn_evaluation.add_evaluate_arguments(parser)
@@ -119,7 +134,7 @@ def test_error_metrics_known_values():
     assert m['ci80_ms'] == pytest.approx([-140.0, 340.0])
 
 
-def test_bad_training_flags_raise_config_error(tmp_path):
+def test_bad_training_flags_raise_config_error(tmp_path, torch_one_thread):
     data, meta = _synthetic(20)
     msnn_dataset.save_labels(tmp_path, data, meta)
     with pytest.raises(ConfigError, match='--epochs'):

@@ -154,7 +154,7 @@ def test_package_xml_is_format_3_ament_python(repo_root):
     assert root.findtext('license') == 'Apache-2.0'
     assert root.findtext('export/build_type') == 'ament_python'
     exec_depends = {e.text for e in root.findall('exec_depend')}
-    assert {'rclpy', 'rosgraph_msgs', 'builtin_interfaces'} <= exec_depends
+    assert {'rclpy', 'rosgraph_msgs', 'builtin_interfaces', 'hlwnet_msgs'} <= exec_depends
     assert {'python3-numpy', 'python3-yaml'} <= exec_depends
     assert {'ament_flake8', 'ament_pep257', 'python3-pytest'} <= \
         {e.text for e in root.findall('test_depend')}

@@ -31,6 +31,14 @@ def test_class_metadata_matches_the_registry(name, schedule):
     assert cls.summary == registry.policy_summary(name)
 
 
+@pytest.mark.parametrize('name', registry.policy_names())
+def test_every_entry_names_its_class(name):
+    cls = registry.get_policy_class(name)
+    assert issubclass(cls, Policy)
+    assert cls.name == name and cls.schedule in ('network', 'user')
+    assert cls.summary == registry.policy_summary(name)
+
+
 @pytest.mark.parametrize('name', sorted(EXPECTED))
 def test_make_policy_builds_an_instance(name):
     ctx = PolicyContext(scenario=PRESETS['ji2024'], n_ues=4, rng=np.random.default_rng(0))

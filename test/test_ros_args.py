@@ -234,7 +234,7 @@ def run_echo(request, repo_root, *ros_args):
                          "'soon'"),
 ])
 def test_node_with_bad_parameter_exits_2_with_a_clear_message(request, repo_root, flag,
-                                                               message):
+                                                              message):
     """A node given a bad parameter prints one clear line (no traceback) and exits 2."""
     done = run_echo(request, repo_root, '-p', flag)
     assert done.returncode == 2
@@ -247,3 +247,21 @@ def test_node_with_good_parameters_runs_and_exits_0(request, repo_root):
     done = run_echo(request, repo_root, '-p', 'lifetime_s:=0.3', '--log-level', 'warn')
     assert done.returncode == 0, done.stderr
     assert '[INFO]' not in done.stderr  # --log-level warn silenced the start-up line
+
+
+def test_logger_levels_once_and_throttle():
+    """Console lines look like rcutils'; once/throttle_duration_sec limit per call site."""
+    import io
+
+    from hlwnet_ros.middleware.log import Logger, level_for
+    out = io.StringIO()
+    log = Logger('ap_3', level_for('ap_3', {'': 'info', 'ap_3': 'warn'}), stream=out)
+    assert log.info('hidden') is False
+    assert log.warn('shown') is True
+    printed = [log.error('again', once=True) for _ in range(3)]
+    throttled = [log.warn('tick', throttle_duration_sec=60.0) for _ in range(3)]
+    assert printed == [True, False, False] and throttled == [True, False, False]
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 3 and lines[0].startswith('[WARN] [')
+    assert lines[0].endswith('] [ap_3]: shown')
+    assert log.get_child('admit').name == 'ap_3.admit'

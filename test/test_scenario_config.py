@@ -68,10 +68,23 @@ def test_malformed_yaml_names_the_problem(tmp_path, text, needle):
     ('novalue', 'field=value'),
     ('sinr_min_db=80', 'sinr_min_db'),
     ('lifi_nlos=maybe', 'lifi_nlos must be true or false'),
+    ('step_s=fast', r"step_s must be a number, got 'fast' \(allowed: \[0.001, 0.1\]\)"),
+    ('lifi_grid=2.5', r'lifi_grid must be an integer, got 2.5 \(allowed: \[1, 10\]\)'),
 ])
 def test_bad_overrides_name_the_field(item, needle):
     with pytest.raises(ConfigError, match=needle):
         load_scenario('ji2024', [item])
+
+
+def test_integer_values_of_float_fields_hash_like_floats(tmp_path):
+    path = tmp_path / 'ints.yaml'
+    path.write_text('pd_fov_deg: 70\n')
+    from_file = load_scenario(str(path))
+    from_set = load_scenario('ji2024', ['pd_fov_deg=70'])
+    assert from_file.pd_fov_deg == from_set.pd_fov_deg == 70.0
+    assert isinstance(from_set.pd_fov_deg, float)
+    assert from_file.physics_hash() == from_set.physics_hash() == \
+        PRESETS['ji2024'].replace(pd_fov_deg=70.0).physics_hash()
 
 
 def test_unknown_preset():

@@ -11,4 +11,5 @@ TARGETS = {
     'atcnn': 'hlwnet_ros.bench.atcnn',
     'msnn': 'hlwnet_ros.bench.msnn',
     'graph': 'hlwnet_ros.bench.graph',
+    'middleware': 'hlwnet_ros.middleware.benchmarks',
 }

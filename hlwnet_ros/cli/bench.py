@@ -2,6 +2,7 @@
 
 import importlib
 import json
+import os
 
 from hlwnet_ros.bench import TARGETS
 from hlwnet_ros.errors import ConfigError
@@ -26,6 +27,8 @@ def run(args) -> int:
         if target not in TARGETS:
             raise ConfigError(f'unknown bench target {target!r}; choose from '
                               f'{", ".join(TARGETS)}')
+    if args.json and not os.path.isdir(os.path.dirname(os.path.abspath(args.json))):
+        raise ConfigError(f'--json: the folder of {args.json} does not exist')
     rows = []
     for target in args.targets:
         try:
@@ -38,6 +41,9 @@ def run(args) -> int:
         print(f'{r["name"]:<28} {r["ues"]:>5} {r["median_us"]:>12.2f} {r["min_us"]:>12.2f} '
               f'{r["max_us"]:>12.2f}')
     if args.json:
-        with open(args.json, 'w', encoding='utf-8') as fh:
-            json.dump(rows, fh, indent=2)
+        try:
+            with open(args.json, 'w', encoding='utf-8') as fh:
+                json.dump(rows, fh, indent=2)
+        except OSError as exc:
+            raise ConfigError(f'--json: cannot write {args.json}: {exc}') from None
     return 0

@@ -8,6 +8,7 @@ The helpers below (scenario flags, the ``msnn`` hand-off) are shared with
 :mod:`hlwnet_ros.cli.train` and :mod:`hlwnet_ros.cli.evaluate`.
 """
 
+import argparse
 import importlib
 
 from hlwnet_ros.errors import ConfigError
@@ -91,26 +92,31 @@ def workers_from_args(args):
 
 
 def add_msnn_subcommand(kinds, module: str, add_name: str, run_name: str, help_text: str):
-    """Register the ``msnn`` sub-command from ``hlwnet_ros.learning.MODULE``.
+    """Register the ``msnn`` sub-command, implemented by ``hlwnet_ros.learning.MODULE``.
 
-    Its flags come from ``MODULE.ADD_NAME(parser)``; the handler calls ``MODULE.RUN_NAME``.
-    While that module does not exist yet the sub-command reports so (exit 2).
+    The MSNN module is imported only when the sub-command runs (``hlwnet --help`` stays
+    fast): the stub takes every following word, and the handler parses them with a parser
+    that ``MODULE.ADD_NAME(parser)`` fills, then calls ``MODULE.RUN_NAME(args)``. So
+    ``hlwnet dataset msnn --help`` prints the MSNN flags.
     """
-    full = f'hlwnet_ros.learning.{module}'
-    p = kinds.add_parser('msnn', help=help_text, description=help_text)
-    try:
-        mod = importlib.import_module(full)
-    except ModuleNotFoundError as exc:
-        if exc.name != full:
-            raise
-
-        def unavailable(args):
-            raise ConfigError(f'msnn is not available: {full} is missing')
-        p.set_defaults(func=unavailable)
-        return p
-    getattr(mod, add_name)(p)
+    p = kinds.add_parser('msnn', help=help_text, description=help_text, add_help=False,
+                         prefix_chars='\0')  # every word goes to `words`, --help included
+    p.add_argument('words', nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
     def handler(args):
-        return getattr(importlib.import_module(full), run_name)(args)
+        full = f'hlwnet_ros.learning.{module}'
+        try:
+            mod = importlib.import_module(full)
+        except ModuleNotFoundError as exc:
+            if exc.name != full:
+                raise
+            raise ConfigError(f'msnn is not available: {full} is missing') from None
+        real = argparse.ArgumentParser(prog=p.prog, description=help_text)
+        getattr(mod, add_name)(real)
+        try:
+            real_args = real.parse_args(args.words)
+        except SystemExit as stop:  # --help (0) or a usage error (2)
+            return 0 if stop.code in (0, None) else 2
+        return getattr(mod, run_name)(real_args)
     p.set_defaults(func=handler)
     return p

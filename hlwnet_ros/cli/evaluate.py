@@ -32,6 +32,9 @@ def add_parser(subparsers):
     a.add_argument('--ues-min', type=int, default=10, help='fewest UEs (default: 10)')
     a.add_argument('--ues-max', type=int, default=100, help='most UEs, <= 100 (default: 100)')
     a.add_argument('--json', metavar='OUT', help='write the result as JSON to OUT')
+    a.add_argument('--card', metavar='FILE.md', nargs='?', const='',
+                   help='write the result into the evaluation section of a model card '
+                        '(default with no value: the card beside the model)')
     a.add_argument('--quiet', action='store_true', help='no progress bar and no summary')
     a.set_defaults(func=run_atcnn)
     add_msnn_subcommand(kinds, 'msnn_evaluation', 'add_evaluate_arguments', 'run_evaluate',
@@ -53,6 +56,11 @@ def run_atcnn(args) -> int:
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as fh:
             json.dump(result, fh, indent=2)
+    if args.card is not None:
+        from hlwnet_ros.cli.train import command_line
+        from hlwnet_ros.learning import atcnn_card
+        card = args.card or atcnn_card.card_path(model.path)
+        atcnn_card.update_evaluation(card, result, command_line())
     if not args.quiet:
         print(f'agreement {result["agreement"]:.4f}  gt_self_agreement '
               f'{result["gt_self_agreement"]:.4f}  throughput_ratio '

@@ -45,6 +45,9 @@ def add_parser(subparsers):
     p.add_argument('--handover-cost', action='store_true',
                    help='turn on the handover interruption model (200 ms horizontal, 500 ms '
                         'vertical); writes NAME-handover-cost.*')
+    p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
+                   dest='options', help='option for every learned policy, e.g. '
+                                        'msnn_models=DIR or atcnn_model=FILE (repeatable)')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: all cores)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
@@ -91,8 +94,10 @@ def run_experiment(name: str, args, runner) -> tuple:
     from hlwnet_ros.experiments.outputs import write_all
     module = importlib.import_module(EXPERIMENTS[name])
     cfg = module.Config.quick() if args.quick else module.Config()
+    from hlwnet_ros.cli.simulate import parse_options
     changes = {'seed': args.seed, 'scenario': args.scenario,
-               'handover_cost': args.handover_cost}
+               'handover_cost': args.handover_cost,
+               'policy_options': parse_options(args.options)}
     if args.trials is not None:
         changes['trials'] = args.trials
     cfg = dataclasses.replace(cfg, **changes)

@@ -25,6 +25,7 @@ COMMANDS = (
     'hlwnet_ros.cli.train',
     'hlwnet_ros.cli.evaluate',
     'hlwnet_ros.cli.bench',
+    'hlwnet_ros.cli.doctor',
 )
 
 DESCRIPTION = textwrap.fill(

@@ -5,6 +5,9 @@ Example::
     hlwnet train atcnn --data data/atcnn_ji2024 --out hlwnet_ros/models/atcnn_ji2024.npz
 """
 
+import shlex
+import sys
+
 from hlwnet_ros.cli.dataset import add_msnn_subcommand
 
 DESCRIPTION = (
@@ -35,17 +38,25 @@ def add_parser(subparsers):
                    help='Adam weight decay (default: 1e-3)')
     a.add_argument('--val-fraction', type=float, default=0.1,
                    help='fraction of snapshots held out for validation (default: 0.1)')
-    a.add_argument('--patience', type=int, default=6,
-                   help='early stop after this many epochs without a better validation loss '
-                        '(default: 6)')
+    a.add_argument('--patience', type=int, default=4,
+                   help='early stop after this many epochs without a better validation '
+                        'accuracy (default: 4)')
     a.add_argument('--seed', type=int, default=0, help='training seed (default: 0)')
     a.add_argument('--threads', type=int, default=2, help='torch CPU threads (default: 2)')
     a.add_argument('--limit', type=int, metavar='SNAPSHOTS',
                    help='use only the first SNAPSHOTS snapshots of the dataset')
+    a.add_argument('--no-shuffle', action='store_true',
+                   help='keep the condition UEs in index order in training batches (default: '
+                        'a random order per sample, an augmentation)')
     a.add_argument('--quiet', action='store_true', help='no progress output')
     a.set_defaults(func=run_atcnn)
     add_msnn_subcommand(kinds, 'msnn_train', 'add_train_arguments', 'run_train',
                         'train the per-AP-type MSNNs')
+
+
+def command_line() -> str:
+    """The command as typed (for model cards)."""
+    return 'hlwnet ' + ' '.join(shlex.quote(a) for a in sys.argv[1:])
 
 
 def run_atcnn(args) -> int:
@@ -57,13 +68,14 @@ def run_atcnn(args) -> int:
 
     cfg = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
                       weight_decay=args.weight_decay, val_fraction=args.val_fraction,
-                      patience=args.patience, seed=args.seed, threads=args.threads)
+                      patience=args.patience, seed=args.seed, threads=args.threads,
+                      shuffle_conditions=not args.no_shuffle)
     out = args.out
     if out is None:
         out = model_files.shipped_model_path('atcnn', load_dataset(args.data, 1).meta.get(
             'scenario_name', 'ji2024'))
     meta = run_training(args.data, out, cfg, log_prefix=args.log, limit=args.limit,
-                        progress=not args.quiet)
+                        progress=not args.quiet, command=command_line())
     if not args.quiet:
         m = meta['metrics']
         print(f'wrote {out}: best epoch {meta["training"]["best_epoch"]}, validation accuracy '

@@ -109,7 +109,9 @@ def claims_of(series: dict, evaluation: dict) -> list:
 def run(cfg: Config, runner=None) -> dict:
     """Evaluate every MSNN of the criterion on held-out labels; the experiment document."""
     from hlwnet_ros.learning.msnn_evaluation import evaluate
+    from hlwnet_ros.learning.msnn_inference import MsnnSet
     try:
+        MsnnSet.load(cfg.criterion, scenario=cfg.load_scenario())  # before any labelling
         data, meta = held_out_labels(cfg, runner)
         evaluation = evaluate(data, meta, criterion=cfg.criterion)
     except ModelFileError as exc:

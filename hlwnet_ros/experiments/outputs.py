@@ -84,7 +84,7 @@ def skipped_from_results(results) -> dict:
 
 
 def value_at(series: dict, name: str, x) -> Optional[float]:
-    """y of series ``name`` at ``x`` (None if absent)."""
+    """The y value of series ``name`` at ``x`` (None if absent)."""
     block = series.get(name)
     if block is None:
         return None
@@ -129,7 +129,7 @@ def _claim_value(claim: Claim, series: dict) -> Optional[float]:
 
 def document(name: str, title: str, config: dict, series: dict, paper: dict,
              claims: List[dict], **extra) -> dict:
-    """Assemble an experiment document (see the module docstring)."""
+    """Assemble the experiment document described in the module docstring."""
     from hlwnet_ros.engine.trials import code_version
     doc = {'name': name, 'title': title, 'series': series, 'paper': paper, 'claims': claims,
            'config': dict(config, version=code_version())}
@@ -234,7 +234,7 @@ def _draw_series(ax, block, name, colour, plot: PlotSpec, k: int, n_series: int)
         ax.step(x, y, where='post', color=colour, label=name)
         ax.fill_between(x, [max(0.0, a - c) for a, c in zip(y, ci)],
                         [min(1.0, a + c) for a, c in zip(y, ci)], step='post',
-                        color=colour, alpha=0.2)
+                        color=colour, alpha=0.12)
     elif plot.kind == 'bar':
         width = 0.8 / max(1, n_series)
         pos = [xi + (k - (n_series - 1) / 2) * width for xi in x]
@@ -242,7 +242,7 @@ def _draw_series(ax, block, name, colour, plot: PlotSpec, k: int, n_series: int)
     else:
         ax.plot(x, y, marker='o', markersize=4, color=colour, label=name)
         ax.fill_between(x, [a - c for a, c in zip(y, ci)], [a + c for a, c in zip(y, ci)],
-                        color=colour, alpha=0.2)
+                        color=colour, alpha=0.12)
 
 
 def markdown(doc: dict, plot: PlotSpec) -> str:

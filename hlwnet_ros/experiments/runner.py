@@ -28,7 +28,7 @@ import numpy as np
 
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.errors import ConfigError, ModelFileError
-from hlwnet_ros.experiments.cache import TrialCache, trial_key
+from hlwnet_ros.experiments.cache import MODEL_FREE_POLICIES, TrialCache, trial_key
 
 #: Registry lines this package needs (added here until ``policies/registry.py`` has them).
 EXTRA_POLICIES = {
@@ -66,6 +66,8 @@ class ExperimentConfig:
     """Simulated time per trial, seconds."""
     handover_cost: bool = False
     """Turn on the handover interruption model (200 ms HHO / 500 ms VHO, off in the paper)."""
+    policy_options: dict = field(default_factory=dict)
+    """Options for every learned policy (e.g. ``msnn_models=DIR``, ``atcnn_model=FILE``)."""
 
     def load_scenario(self):
         """The :class:`~hlwnet_ros.scenario.Scenario` of this experiment."""
@@ -79,6 +81,8 @@ class ExperimentConfig:
         base = dict(policy=policy, trials=self.trials, seed=self.seed,
                     duration_s=self.duration_s, scenario=self.load_scenario())
         base.update(fields)
+        if self.policy_options and policy not in MODEL_FREE_POLICIES:
+            base['policy_options'] = {**self.policy_options, **fields.get('policy_options', {})}
         return RunConfig(**base)
 
     def to_dict(self) -> dict:
@@ -284,7 +288,7 @@ def _dask_stream(address: str, todo: Dict[str, tuple]):
     with client:
         futures = {client.submit(run_job, job, key=f'hlwnet-trial-{key}', pure=False): key
                    for key, job in todo.items()}
-        for future in dask_completed(futures):
+        for future in dask_completed(futures, loop=client.loop):
             yield futures[future], future.result()
 
 

@@ -21,8 +21,8 @@ from hlwnet_ros.learning import model_files
 from hlwnet_ros.learning.mirror import (RATE_MAX_MBPS, SNR_MAX_DB, SNR_MIN_DB, check_ues,
                                         mirror_input, normalise_rate, normalise_snr,
                                         rate_divisors)
-from hlwnet_ros.learning.atcnn_kernels import (add_rows_matmul, first_layer_sums, one_target_logits,
-                                              relu_layer)
+from hlwnet_ros.learning.atcnn_kernels import (add_rows_matmul, first_layer_sums,
+                                               one_target_logits, relu_layer)
 
 KIND = 'atcnn'
 #: Condition layers of the network (Linear + BN + ReLU each).

@@ -92,8 +92,14 @@ def one_target_logits(sinr_db, rates_mbps, target, consts, divisors, folded, bia
         consts: ``[snr_min_db, snr_span_db, log10(rate_max)]`` float32.
         divisors: (N,) rate divisors of slot 0 and the condition positions.
         folded: (N, A + 1, H1) folded slot weights.
-        bias1, w2, b2, w3, b3: BN-folded condition layers (``w`` as (in, out)).
-        w_target: (A + 1, A + 1) target branch; comb_target, comb_cond: (A + 1, A) combiner.
+        bias1: (H1,) BN-folded first-layer bias.
+        w2: (H1, H2) BN-folded second layer, (in, out).
+        b2: (H2,) its bias.
+        w3: (H2, A + 1) BN-folded third layer.
+        b3: (A + 1,) its bias.
+        w_target: (A + 1, A + 1) target branch.
+        comb_target: (A + 1, A) combiner rows of the target branch.
+        comb_cond: (A + 1, A) combiner rows of the condition branch.
     """
     n, n_aps = sinr_db.shape
     snr_min, snr_span, rate_scale = consts[0], consts[1], consts[2]

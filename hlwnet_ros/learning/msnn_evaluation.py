@@ -136,8 +136,9 @@ def _card_header(criterion: str, metas) -> str:
         'are folded into the linear layers of the `.npz` files (numpy inference: '
         '`hlwnet_ros.learning.msnn_inference`).', '',
         '## Data', '',
-        f'- labels: `hlwnet dataset msnn --criterion {criterion}`, seed '
-        f'{first.get("data_seed")}, shard key `{first.get("data_shard_key")}`',
+        f'- labels: criterion `{criterion}`, seed {first.get("data_seed")}, '
+        f'{first.get("data_per_type")} samples per AP type, shard key '
+        f'`{first.get("data_shard_key")}`; mean label per type (s): {_label_means(first)}',
         f'- scenario `{first.get("scenario_name")}` (physics hash '
         f'`{first.get("scenario_hash")}`), ATCNN sha256 `{first.get("atcnn_sha256")}`',
         f'- training: {first.get("epochs")} epochs, Adam lr {first.get("lr")}, batch '
@@ -152,9 +153,16 @@ def _card_header(criterion: str, metas) -> str:
         lines.append(f'| {name} | {", ".join(meta["features"])} | {m["n_train"]} | '
                      f'{m["n_val"]} | {m["train_loss"]:.4f} | {m["val_loss"]:.4f} | '
                      f'{m["val_over_train_loss"]:.2f} | {m["val_mae_s"]:.3f} |')
-    lines += ['', '## Commands', '', '```', first.get('command') or '(not recorded)', '```',
+    lines += ['', '## Commands', '', '```', first.get('data_command') or '(not recorded)',
+              first.get('command') or '(not recorded)', '```',
               '', 'Regenerate everything with `make models`.', '', '']
     return '\n'.join(lines)
+
+
+def _label_means(meta: dict) -> str:
+    stats = meta.get('label_stats') or {}
+    return ', '.join(f'{TYPE_NAMES[int(t)]} {st["mean_label_s"]:.2f}'
+                     for t, st in sorted(stats.items())) or '?'
 
 
 def _evaluation_markdown(ev: dict) -> str:

@@ -9,6 +9,8 @@
 * speed: |velocity|, m/s.
 """
 
+import math
+
 import numpy as np
 
 #: Names of the three features, in input order.
@@ -35,6 +37,16 @@ def movement_angle(positions: np.ndarray, velocities: np.ndarray,
     defined = norm > _EPS
     cos = np.divide(dot, norm, out=np.zeros_like(dot), where=defined)
     return np.where(defined, np.arccos(np.clip(cos, -1.0, 1.0)), UNDEFINED_THETA_RAD)
+
+
+def movement_angle_one(x: float, y: float, vx: float, vy: float, ap_x: float,
+                       ap_y: float) -> float:
+    """:func:`movement_angle` of one UE in plain floats (the per-UE decision path)."""
+    dx, dy = ap_x - x, ap_y - y
+    norm = math.hypot(vx, vy) * math.hypot(dx, dy)
+    if norm <= _EPS:
+        return UNDEFINED_THETA_RAD
+    return math.acos(min(1.0, max(-1.0, (vx * dx + vy * dy) / norm)))
 
 
 def msnn_features(sinr_db: np.ndarray, positions: np.ndarray, velocities: np.ndarray,

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from hlwnet_ros.errors import ConfigError
-from hlwnet_ros.learning import mirror, model_files
+from hlwnet_ros.learning import atcnn_card, mirror, model_files
 from hlwnet_ros.learning.atcnn_dataset import load_dataset
 from hlwnet_ros.learning.atcnn_torch import TrainConfig, train
 
@@ -30,7 +30,7 @@ def check_config(cfg: TrainConfig) -> None:
 
 
 def run_training(data_dir, out_path, cfg: TrainConfig, log_prefix=None, limit=None,
-                 progress: bool = True) -> dict:
+                 progress: bool = True, command: str = None) -> dict:
     """Train an ATCNN on ``data_dir`` and write ``out_path`` (+ ``.csv``/``.png`` logs).
 
     Args:
@@ -41,6 +41,7 @@ def run_training(data_dir, out_path, cfg: TrainConfig, log_prefix=None, limit=No
             plus ``_train``).
         limit: use only the first ``limit`` snapshots.
         progress: tqdm bars.
+        command: the command line for the model card (default: none written).
 
     Returns:
         The model metadata written.
@@ -67,6 +68,9 @@ def run_training(data_dir, out_path, cfg: TrainConfig, log_prefix=None, limit=No
         def save(result):
             meta = model_metadata(snaps, cfg, result, data_dir, time.perf_counter() - t0)
             model_files.save_model(out_path, result['arrays'], meta)
+            if command:
+                atcnn_card.card_path(out_path).write_text(atcnn_card.training_card(
+                    meta, command, out_path.stat().st_size), encoding='utf-8')
             return meta
 
         result = train(snaps, cfg, log=log, progress=progress, on_best=save)

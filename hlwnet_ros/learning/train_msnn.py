@@ -7,8 +7,9 @@ One run trains, from one label dataset (:mod:`msnn_dataset`), every model of its
 * ``no-sinr`` / ``no-theta`` / ``no-speed`` x type: per-type MSNNs with one input removed
   (the input ablation, Fig. 8).
 
-Training follows the authors' final runs (MODEL.md §8.1): MSE on label / 2 s against the
-sigmoid output, Adam (lr 5e-4), batch 100, an 80/20 train/validation split, BatchNorm after
+Training follows the authors' final runs (MODEL.md §8.1) but shorter (100 epochs; the
+paper's curves settle after ~50): MSE on label / 2 s against the sigmoid output, Adam
+(lr 5e-4), batch 100, an 80/20 train/validation split, BatchNorm after
 every linear layer (``--no-batchnorm`` for the paper's plain network). The split is by UE
 track (trace, UE), not by sample: one UE's samples of a trace come from overlapping windows,
 so a random split would leak near-copies into the validation set. SINR is min-max
@@ -151,50 +152,86 @@ def _predict_seconds(model, xn) -> np.ndarray:
         return np.clip(SCALE_S * model(xn).double().numpy(), MIN_S, MAX_S)
 
 
-def train_all(data: dict, data_meta: dict, out_dir, *, what: str = 'all', epochs: int = 200,
+def train_all(data: dict, data_meta: dict, out_dir, *, what: str = 'all', epochs: int = 100,
               lr: float = 5e-4, batch_size: int = 100, batchnorm: bool = True,
               val_fraction: float = 0.2, seed: int = 0, progress: bool = True,
-              command: str = '') -> list:
+              workers: int = 1, command: str = '') -> list:
     """Train every model of ``what`` on one dataset and write them to ``out_dir``.
+
+    Model k of the job list uses torch seed ``seed + k`` whatever ``workers`` is, so the
+    files do not depend on the parallelism.
 
     Returns:
         ``[(file name, meta dict), ...]`` of the written models.
     """
-    import torch
     from tqdm import tqdm
     from hlwnet_ros.learning.model_files import git_commit, save_model
-    torch.set_num_threads(1)  # tiny networks: threads only add overhead (and noise)
     criterion = data_meta['criterion']
     val = split_by_group(ue_track_groups(data), val_fraction, seed)
-    written = []
-    jobs = model_jobs(what)
-    for k, (ap_type, ablation) in enumerate(tqdm(jobs, desc=f'train msnn ({criterion})',
-                                                 unit='model', disable=not progress,
-                                                 file=sys.stderr)):
-        features = tuple(f for f in FEATURES if f != ABLATIONS.get(ablation))
+    settings = dict(epochs=epochs, lr=lr, batch_size=batch_size, batchnorm=batchnorm)
+    jobs = []
+    for k, (ap_type, ablation) in enumerate(model_jobs(what)):
         rows = np.ones(len(data['ap_type']), bool) if ap_type == MIXED_TYPE \
             else data['ap_type'] == ap_type
         if rows.sum() < 10:
             raise ConfigError(f'--data has only {int(rows.sum())} samples of AP type '
                               f'{ap_type}; need at least 10')
-        arrays, metrics, _ = train_one(
-            feature_matrix(data, features)[rows], data['label_s'][rows].astype(float),
-            val[rows], features, epochs=epochs, lr=lr, batch_size=batch_size,
-            batchnorm=batchnorm, seed=seed + k)
-        meta = {'kind': KIND, 'scenario_hash': data_meta['scenario_hash'],
-                'scenario_name': data_meta['scenario_name'], 'criterion': criterion,
-                'ap_type': ap_type, 'ablation': ablation, 'features': list(features),
-                'output_scale_s': SCALE_S, 'min_interval_s': MIN_S, 'max_interval_s': MAX_S,
-                'batchnorm_folded': batchnorm, 'epochs': epochs, 'lr': lr,
-                'batch_size': batch_size, 'seed': seed + k, 'val_fraction': val_fraction,
-                'metrics': metrics, 'data_seed': data_meta['seed'],
-                'data_shard_key': data_meta['shard_key'],
-                'atcnn_sha256': data_meta['atcnn_sha256'], 'git_commit': git_commit(),
-                'command': command}
-        name = model_name(criterion, ap_type, ablation) + '.npz'
-        save_model(Path(out_dir) / name, arrays, meta)
-        written.append((name, meta))
+        features = tuple(f for f in FEATURES if f != ABLATIONS.get(ablation))
+        jobs.append((feature_matrix(data, features)[rows], data['label_s'][rows].astype(float),
+                     val[rows], features, dict(settings, seed=seed + k)))
+    common = {'kind': KIND, 'scenario_hash': data_meta['scenario_hash'],
+              'scenario_name': data_meta['scenario_name'], 'criterion': criterion,
+              'output_scale_s': SCALE_S, 'min_interval_s': MIN_S, 'max_interval_s': MAX_S,
+              'batchnorm_folded': batchnorm, 'epochs': epochs, 'lr': lr,
+              'batch_size': batch_size, 'val_fraction': val_fraction,
+              'data_seed': data_meta['seed'], 'data_shard_key': data_meta['shard_key'],
+              'atcnn_sha256': data_meta['atcnn_sha256'], 'git_commit': git_commit(),
+              'data_command': data_meta.get('command'),
+              'data_per_type': data_meta.get('per_type'),
+              'label_stats': data_meta.get('label_stats'), 'command': command}
+    written = []
+    bar = tqdm(total=len(jobs), desc=f'train msnn ({criterion})', unit='model',
+               disable=not progress, file=sys.stderr)
+    with _pool(workers) as pool:
+        for (ap_type, ablation), job, (arrays, metrics) in zip(
+                model_jobs(what), jobs, pool.imap(_train_job, jobs)):
+            meta = dict(common, ap_type=ap_type, ablation=ablation, features=list(job[3]),
+                        seed=job[4]['seed'], metrics=metrics)
+            name = model_name(criterion, ap_type, ablation) + '.npz'
+            save_model(Path(out_dir) / name, arrays, meta)
+            written.append((name, meta))
+            bar.update()
+    bar.close()
     return written
+
+
+def _train_job(job) -> tuple:
+    import torch
+    torch.set_num_threads(1)  # tiny networks: more threads only add overhead (and noise)
+    x, y, val, features, settings = job
+    arrays, metrics, _ = train_one(x, y, val, features, **settings)
+    return arrays, metrics
+
+
+class _Serial:
+    """Pool stand-in for one worker (same order, no processes)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    @staticmethod
+    def imap(fn, items):
+        return map(fn, items)
+
+
+def _pool(workers: int):
+    if workers <= 1:
+        return _Serial()
+    import multiprocessing
+    return multiprocessing.get_context('fork').Pool(workers)
 
 
 def add_train_arguments(parser) -> None:
@@ -207,7 +244,7 @@ def add_train_arguments(parser) -> None:
                              'shipped models folder)')
     parser.add_argument('--what', choices=('all',) + GROUPS, default='all',
                         help='per-type models, the mixed model, the input ablations, or all')
-    parser.add_argument('--epochs', type=int, default=200, help='epochs (default 200)')
+    parser.add_argument('--epochs', type=int, default=100, help='epochs (default 100)')
     parser.add_argument('--lr', type=float, default=5e-4, help='Adam learning rate (5e-4)')
     parser.add_argument('--batch-size', type=int, default=100, help='batch size (100)')
     parser.add_argument('--no-batchnorm', action='store_true',
@@ -215,6 +252,8 @@ def add_train_arguments(parser) -> None:
     parser.add_argument('--val-fraction', type=float, default=0.2,
                         help='fraction of UE tracks (trace, UE) held out for validation (0.2)')
     parser.add_argument('--seed', type=int, default=0, help='training seed (default 0)')
+    parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1),
+                        help='models trained in parallel (default: min(2, CPUs))')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
 
 
@@ -228,7 +267,8 @@ def run_train(args) -> int:
     written = train_all(data, data_meta, args.out, what=args.what, epochs=args.epochs,
                         lr=args.lr, batch_size=args.batch_size,
                         batchnorm=not args.no_batchnorm, val_fraction=args.val_fraction,
-                        seed=args.seed, progress=not args.no_progress, command=command)
+                        seed=args.seed, progress=not args.no_progress,
+                        workers=args.workers, command=command)
     card = write_card(args.out, data_meta['criterion'])
     for name, meta in written:
         m = meta['metrics']
@@ -241,7 +281,8 @@ def run_train(args) -> int:
 def _check_flags(args) -> None:
     checks = [(args.epochs >= 1, '--epochs', '>= 1'), (args.lr > 0, '--lr', '> 0'),
               (args.batch_size >= 2, '--batch-size', '>= 2'),
-              (0.0 < args.val_fraction < 1.0, '--val-fraction', '(0, 1)')]
+              (0.0 < args.val_fraction < 1.0, '--val-fraction', '(0, 1)'),
+              (args.workers >= 1, '--workers', '>= 1')]
     for ok, flag, allowed in checks:
         if not ok:
             raise ConfigError(f'{flag} = {getattr(args, flag[2:].replace("-", "_"))!r} is '

@@ -5,8 +5,10 @@
 The samples are the MSNN labels of ``DIR`` (``hlwnet dataset msnn``, any criterion) with
 the UE's 10-step window as input (:mod:`rnn_dataset`); one model for every AP type. As the
 authors (RNN_training.py): MSE on label / 2 s against the sigmoid output, Adam, StepLR
-(every 10 epochs x 0.9), batch 100, 301 epochs. The split is 80/20 by trace (as the
-MSNNs), and the epoch with the lowest validation loss is exported. SINR is min-max
+(every 10 epochs x 0.9), batch 100. They ran 301 epochs over 800 sequences; a label set of
+thousands of samples per type gives 40x the steps per epoch, so 100 epochs is the default.
+The split is 80/20 by trace (as the MSNNs), and the epoch with the lowest validation loss
+is exported. SINR is min-max
 normalised on the training set, theta by pi and speed by 10 m/s. A model card
 ``rnn_<scenario>.md`` is written beside the model.
 """
@@ -21,10 +23,22 @@ import numpy as np
 from hlwnet_ros.errors import ConfigError, HlwnetError
 from hlwnet_ros.learning.rnn_dataset import FEATURES, WINDOW, build_windows
 from hlwnet_ros.learning.rnn_inference import KIND
-from hlwnet_ros.learning.train_msnn import FIXED_RANGES, split_by_trace
 
 #: Output scale and clip of the interval, seconds.
 SCALE_S, MIN_S, MAX_S = 2.0, 0.01, 2.0
+#: Fixed normalisation ranges of theta (rad) and speed (m/s), as the authors' inference.
+FIXED_RANGES = {'theta_rad': (0.0, math.pi), 'speed_mps': (0.0, 10.0)}
+
+
+def split_by_trace(traces: np.ndarray, val_fraction: float, seed: int) -> np.ndarray:
+    """Validation mask: a seeded random ``val_fraction`` of the traces.
+
+    Whole traces, so the overlapping windows of one trace never straddle the split.
+    """
+    unique = np.unique(traces)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7A11]))
+    n_val = max(1, int(round(val_fraction * len(unique)))) if len(unique) > 1 else 0
+    return np.isin(traces, rng.permutation(unique)[:n_val])
 
 
 def normalisation(x_train: np.ndarray) -> tuple:
@@ -37,7 +51,7 @@ def normalisation(x_train: np.ndarray) -> tuple:
     return lo, span
 
 
-def train(x: np.ndarray, y_s: np.ndarray, val: np.ndarray, *, epochs: int = 301,
+def train(x: np.ndarray, y_s: np.ndarray, val: np.ndarray, *, epochs: int = 100,
           lr: float = 1e-3, batch_size: int = 100, seed: int = 0,
           progress: bool = False) -> tuple:
     """Train on windows ``x`` (N, W, F) and labels ``y_s`` (s); ``(arrays, metrics, history)``."""
@@ -100,13 +114,13 @@ def _seconds(model, xn) -> np.ndarray:
         return np.clip(SCALE_S * model(xn)[0].double().numpy(), MIN_S, MAX_S)
 
 
-def train_and_export(data_dir, out, *, epochs: int = 301, lr: float = 1e-3,
+def train_and_export(data_dir, out, *, epochs: int = 100, lr: float = 1e-3,
                      batch_size: int = 100, val_fraction: float = 0.2, seed: int = 0,
                      progress: bool = True) -> dict:
     """Build the windows of ``data_dir``, train, write ``out`` and its card; the metadata."""
     import torch
     from hlwnet_ros.learning.model_files import git_commit, save_model
-    from hlwnet_ros.learning.msnn_dataset import cli_command, load_labels
+    from hlwnet_ros.learning.msnn_dataset import load_labels
     torch.set_num_threads(1)  # a tiny network: threads only add overhead
     data, data_meta = load_labels(data_dir)
     samples = build_windows(data, data_meta)
@@ -121,7 +135,7 @@ def train_and_export(data_dir, out, *, epochs: int = 301, lr: float = 1e-3,
             'metrics': metrics, 'data_criterion': data_meta['criterion'],
             'data_seed': data_meta['seed'], 'data_shard_key': data_meta['shard_key'],
             'atcnn_sha256': data_meta['atcnn_sha256'], 'git_commit': git_commit(),
-            'command': cli_command()}
+            'command': ' '.join(['python -m hlwnet_ros.learning.train_rnn'] + sys.argv[1:])}
     out = Path(out)
     save_model(out, arrays, meta)
     write_card(out.with_suffix('.md'), meta)
@@ -180,7 +194,7 @@ def main(argv=None) -> int:
                    help='MSNN label dataset from `hlwnet dataset msnn`')
     p.add_argument('--out', default=str(shipped_model_path('rnn')), metavar='FILE.npz',
                    help='model file (default: the shipped rnn_ji2024.npz)')
-    p.add_argument('--epochs', type=int, default=301, help='epochs (default 301)')
+    p.add_argument('--epochs', type=int, default=100, help='epochs (default 100)')
     p.add_argument('--lr', type=float, default=1e-3, help='Adam learning rate (1e-3)')
     p.add_argument('--batch-size', type=int, default=100, help='batch size (100)')
     p.add_argument('--seed', type=int, default=0, help='training seed (default 0)')

@@ -28,15 +28,29 @@ INITIAL_LOCATOR_PRUNE_DELAY = '300s'
 PEERS_ENV = 'HLWNET_DDS_PEERS'
 URI_ENV = 'CYCLONEDDS_URI'
 
+# DDSI port mapping: unicast port = PB + DG * domain + d3 + PG * participant index.
+PORT_BASE, DOMAIN_GAIN, PARTICIPANT_GAIN, UNICAST_OFFSET = 7400, 250, 2, 11
+MAX_PORT = 65535
 
-def loopback_xml(max_participants: int = MAX_PARTICIPANTS) -> str:
-    """Cyclone XML for loopback-only discovery."""
-    return _xml(['127.0.0.1'], interface='127.0.0.1', max_participants=max_participants)
+
+def participant_limit_for(domain: int) -> int:
+    """:data:`MAX_PARTICIPANTS`, lowered where the domain's ports would pass 65535.
+
+    Domain 232 (the highest ROS 2 allows) has room for 62 participant indices only.
+    """
+    room = (MAX_PORT - PORT_BASE - DOMAIN_GAIN * domain - UNICAST_OFFSET) // PARTICIPANT_GAIN
+    return max(1, min(MAX_PARTICIPANTS, room))
 
 
-def peers_xml(peers, max_participants: int = MAX_PARTICIPANTS) -> str:
+def loopback_xml(domain: int = 0) -> str:
+    """Cyclone XML for loopback-only discovery on ``domain``."""
+    return _xml(['127.0.0.1'], interface='127.0.0.1',
+                max_participants=participant_limit_for(domain))
+
+
+def peers_xml(peers, domain: int = 0) -> str:
     """Cyclone XML for explicit unicast discovery of ``peers`` (multi-host, no multicast)."""
-    return _xml(peers, interface=None, max_participants=max_participants)
+    return _xml(peers, interface=None, max_participants=participant_limit_for(domain))
 
 
 def _xml(peers, interface, max_participants):
@@ -67,10 +81,11 @@ def parse_peers(text: str):
 def describe(environ=None):
     """``(mode, xml)`` the process would use: mode ``'user'``, ``'peers'`` or ``'loopback'``."""
     env = os.environ if environ is None else environ
+    domain = domain_id(env)
     if env.get(PEERS_ENV):
-        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]))
+        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]), domain)
     else:
-        mode, xml = 'loopback', loopback_xml()
+        mode, xml = 'loopback', loopback_xml(domain)
     user = env.get(URI_ENV)
     # A URI equal to ours was set by apply() (in this process or a parent): still ours.
     if user and user != xml:

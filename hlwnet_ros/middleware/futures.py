@@ -26,7 +26,7 @@ class Future:
             self._finish()
 
     def result(self):
-        """The result (``None`` while pending); raises the stored exception if any."""
+        """Give the value of ``set_result`` (``None`` while pending), or raise the exception."""
         if self._exception is not None:
             raise self._exception
         return self._result

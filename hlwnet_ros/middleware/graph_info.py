@@ -81,10 +81,11 @@ class GraphCache:
         self._info_reader = DataReader(part, ctx.topic(TOPIC, TYPE),
                                        qos=dds_qos(READER_QOS, user_data))
         self.writers = {}
-        """Endpoint GUID bytes -> (DDS topic, DDS type, participant GUID bytes)."""
+        """Endpoint GUID bytes -> (DDS topic, DDS type, participant GUID bytes, DDS QoS)."""
         self.readers = {}
         self.participants = set()
         self._nodes = {}
+        self._owner = {}
 
     def refresh(self) -> None:
         """Take everything discovery reported since the last call."""
@@ -107,13 +108,17 @@ class GraphCache:
                 continue
             self._nodes[bytes(msg.gid.data)] = [
                 (n.node_name, n.node_namespace) for n in msg.node_entities_info_seq]
+            for n in msg.node_entities_info_seq:
+                for g in list(n.reader_gid_seq) + list(n.writer_gid_seq):
+                    self._owner[bytes(g.data)] = (n.node_name, n.node_namespace)
 
     @staticmethod
     def _take_endpoints(reader, table):
         for sample in _take_all(reader):
             key = sample.key.bytes
             if sample.sample_info.instance_state == InstanceState.Alive and sample.topic_name:
-                table[key] = (sample.topic_name, sample.type_name, sample.participant_key.bytes)
+                table[key] = (sample.topic_name, sample.type_name, sample.participant_key.bytes,
+                              sample.qos)
             else:
                 table.pop(key, None)
 
@@ -121,7 +126,7 @@ class GraphCache:
         """Endpoints on ``dds_topic`` (writers or readers)."""
         self.refresh()
         table = self.writers if writers else self.readers
-        return sum(1 for topic, _, _ in table.values() if topic == dds_topic)
+        return sum(1 for topic, *_ in table.values() if topic == dds_topic)
 
     def node_names_and_namespaces(self):
         """``[(name, namespace)]`` of the nodes of every live participant."""
@@ -136,11 +141,45 @@ class GraphCache:
         """``[(ROS topic, [ROS types])]`` over every writer and reader."""
         self.refresh()
         found = {}
-        for topic, dds_type, _ in list(self.writers.values()) + list(self.readers.values()):
+        for topic, dds_type, *_ in list(self.writers.values()) + list(self.readers.values()):
             ros = ros_name_of(topic)
             if ros and ros[0] == 'topic':
                 found.setdefault(ros[1], set()).add(_ros_type(dds_type))
         return sorted((name, sorted(types)) for name, types in found.items())
+
+    def endpoints_info(self, dds_topic: str, writers: bool) -> list:
+        """Endpoints on ``dds_topic``: dicts of node name/namespace, ROS type and QoS.
+
+        Like rclpy's ``get_publishers_info_by_topic``; the node is ``_NODE_NAME_UNKNOWN_``
+        for endpoints no ``ros_discovery_info`` lists (bare DDS applications).
+        """
+        self.refresh()
+        table = self.writers if writers else self.readers
+        out = []
+        unknown = ('_NODE_NAME_UNKNOWN_', '_NODE_NAMESPACE_UNKNOWN_')
+        for gid, (topic, dds_type, _, endpoint_qos) in table.items():
+            if topic != dds_topic:
+                continue
+            name, namespace = self._owner.get(gid, unknown)
+            out.append({'node_name': name, 'node_namespace': namespace,
+                        'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos)})
+        return out
+
+
+def ros_qos(dds_qos) -> QoS:
+    """The :class:`QoS` profile of a discovered endpoint's DDS QoS."""
+    from cyclonedds.qos import Policy
+    try:
+        reliable = isinstance(dds_qos[Policy.Reliability], Policy.Reliability.Reliable)
+        transient = dds_qos[Policy.Durability] == Policy.Durability.TransientLocal
+        history = dds_qos[Policy.History]
+    except (KeyError, TypeError):
+        return None
+    keep_all = history == Policy.History.KeepAll
+    return QoS('reliable' if reliable else 'best_effort',
+               'transient_local' if transient else 'volatile',
+               'keep_all' if keep_all else 'keep_last',
+               1 if keep_all else int(history.depth))
 
 
 def _take_all(reader):

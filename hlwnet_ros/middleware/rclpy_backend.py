@@ -27,7 +27,7 @@ _executor = None
 
 
 def get_message_type(name):
-    """rosidl message class for ``pkg/msg/Name`` (``hlwnet_msgs`` must be built)."""
+    """The rosidl message class of ``pkg/msg/Name`` (``hlwnet_msgs`` must be built)."""
     from rosidl_runtime_py.utilities import get_message
     try:
         return get_message(name if name.count('/') == 2 else name.replace('/', '/msg/', 1))
@@ -38,7 +38,7 @@ def get_message_type(name):
 
 
 def get_service_type(name):
-    """rosidl service class for ``pkg/srv/Name``."""
+    """The rosidl service class of ``pkg/srv/Name``."""
     from rosidl_runtime_py.utilities import get_service
     try:
         return get_service(name if name.count('/') == 2 else name.replace('/', '/srv/', 1))
@@ -47,7 +47,7 @@ def get_service_type(name):
 
 
 def to_profile(qos) -> QoSProfile:
-    """rclpy ``QoSProfile`` of a middleware :class:`~hlwnet_ros.middleware.qos.QoS`."""
+    """The rclpy ``QoSProfile`` of a middleware :class:`~hlwnet_ros.middleware.qos.QoS`."""
     qos = as_qos(qos)
     return QoSProfile(
         reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,

@@ -1,19 +1,20 @@
 """Helpers for tests of code that talks over the middleware.
 
-Every test gets its own non-zero DDS domain (derived from its name, 1..230) and loopback-only
-discovery, so parallel test runs and anything else on the host stay apart, and the graph
-tests run once per available backend (Cyclone DDS always, rclpy where it is installed).
+Every test gets its own non-zero DDS domain, derived from its name, in 1..101 (the range
+ROS 2 recommends: its ports stay below Linux's ephemeral port range) and loopback-only
+discovery, so parallel test runs and anything else on the host stay apart; the graph tests
+run once per available backend (Cyclone DDS always, rclpy where it is installed).
 """
 
 import zlib
 
 from hlwnet_ros.middleware import backend
 
-FIRST_DOMAIN, LAST_DOMAIN = 1, 230
+FIRST_DOMAIN, LAST_DOMAIN = 1, 101
 
 
 def domain_for(test_name: str) -> int:
-    """A stable domain id in 1..230 for ``test_name``."""
+    """A stable domain id in 1..101 for ``test_name``."""
     span = LAST_DOMAIN - FIRST_DOMAIN + 1
     return FIRST_DOMAIN + zlib.crc32(test_name.encode()) % span
 

@@ -96,8 +96,9 @@ def _check_finite(msg, fields, n_ues, n_aps):
         elif isinstance(value, np.ndarray) and value.dtype.kind == 'f' or \
                 type(value).__name__ == 'array' and getattr(value, 'typecode', '') in 'fd':
             arr = np.asarray(value, dtype=float)
-            if arr.size and not np.isfinite(arr).all():
-                return f'{name} holds a non-finite value at index {int(np.argmin(np.isfinite(arr)))}'
+            finite = np.isfinite(arr)
+            if arr.size and not finite.all():
+                return f'{name} holds a non-finite value at index {int(np.argmin(finite))}'
     return None
 
 

@@ -88,15 +88,29 @@ def clamp_to_room(sc: Scenario, xy) -> np.ndarray:
     return xy
 
 
+def nearest_cells(xy, room_size_m: tuple, resolution_m: float, n_cells: tuple):
+    """Map cell ``(ix (N,), iy (N,))`` holding each (N, 2) position, clamped into the room.
+
+    Args:
+        xy: (N, 2) positions, metres.
+        room_size_m: ``(length, width)`` of the room, metres.
+        resolution_m: cell side, metres.
+        n_cells: ``(nx, ny)`` cells along x and y.
+    """
+    # maximum/minimum rather than np.clip: the engine calls this every step, and np.clip
+    # costs several times more on small arrays
+    inside = np.minimum(np.maximum(np.asarray(xy, dtype=float).reshape(-1, 2), 0.0),
+                        room_size_m)
+    cells = np.floor(inside / resolution_m).astype(np.int64)  # >= 0
+    np.minimum(cells, (n_cells[0] - 1, n_cells[1] - 1), out=cells)
+    return cells[:, 0], cells[:, 1]
+
+
 def cell_indices(sc: Scenario, xy, resolution_m: float = None):
     """Nearest map cell ``(ix (N,), iy (N,))`` of each position (clamped into the room)."""
     res = sc.channel_resolution_m if resolution_m is None else resolution_m
-    xy = clamp_to_room(sc, xy)
-    nx = axis_cells(sc.room_length_m, res)
-    ny = axis_cells(sc.room_width_m, res)
-    ix = np.clip(np.floor(xy[:, 0] / res).astype(np.int64), 0, nx - 1)
-    iy = np.clip(np.floor(xy[:, 1] / res).astype(np.int64), 0, ny - 1)
-    return ix, iy
+    n_cells = (axis_cells(sc.room_length_m, res), axis_cells(sc.room_width_m, res))
+    return nearest_cells(xy, (sc.room_length_m, sc.room_width_m), res, n_cells)
 
 
 def ue_points(sc: Scenario, xy) -> np.ndarray:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hlwnet_ros.physics.geometry import grid_centres
+from hlwnet_ros.physics.geometry import grid_centres, nearest_cells
 from hlwnet_ros.physics.sinr_model import SinrModel
 from hlwnet_ros.scenario import Scenario
 
@@ -57,13 +57,7 @@ class SinrMap:
 
     def cell_index(self, xy):
         """Nearest cell ``(ix (N,), iy (N,))`` of (N, 2) positions, clamped into the room."""
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        x = np.clip(xy[:, 0], 0.0, self.room_size_m[0])
-        y = np.clip(xy[:, 1], 0.0, self.room_size_m[1])
-        nx, ny = self.sinr_db.shape[:2]
-        ix = np.clip(np.floor(x / self.resolution).astype(np.int64), 0, nx - 1)
-        iy = np.clip(np.floor(y / self.resolution).astype(np.int64), 0, ny - 1)
-        return ix, iy
+        return nearest_cells(xy, self.room_size_m, self.resolution, self.sinr_db.shape[:2])
 
     def lookup(self, xy) -> np.ndarray:
         """(N, A) clipped SINR, dB, of the nearest cell of each (N, 2) position."""

@@ -179,14 +179,7 @@ def solve_gt_reference(capacity_mbps, sinr_db, rates_mbps, rng: np.random.Genera
                        max_rounds: int = 1000) -> np.ndarray:
     """GT host AP of every UE, ``(N,)`` int: the baseline for :func:`.game_theory.solve_gt`.
 
-    Args:
-        capacity_mbps: (N, A) link capacities, Mbps.
-        sinr_db: (N, A) clipped SINRs, dB (SSS start, candidate order, ties).
-        rates_mbps: (N,) data-rate requirements, Mbps (> 0).
-        rng: the random stream (one U(0,1) per UE per pass, drawn in blocks).
-        n_candidates: ``N_f``, APs a mutating UE tries (clamped to A).
-        target_satisfaction: stop after a pass whose mean satisfaction reaches this.
-        max_rounds: at most this many passes (guard).
+    Takes the same arguments and, for the same random stream, returns the same hosts.
     """
     return solve_gt_reference_detailed(capacity_mbps, sinr_db, rates_mbps, rng, n_candidates,
                                        target_satisfaction, max_rounds).assoc

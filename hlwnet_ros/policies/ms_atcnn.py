@@ -22,12 +22,16 @@ Options (``PolicyContext.options``): ``msnn_criterion`` = ``paper`` (default) | 
 ``atcnn_model`` (ATCNN file, default the shipped one of the scenario).
 """
 
+import math
+from pathlib import Path
+
 import numpy as np
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.learning.atcnn_inference import AtcnnModel
-from hlwnet_ros.learning.msnn_features import msnn_features
-from hlwnet_ros.learning.msnn_inference import MsnnSet
+from hlwnet_ros.learning.msnn_features import movement_angle_one, msnn_features
+from hlwnet_ros.learning.model_files import MODELS_DIR, shipped_model_path
+from hlwnet_ros.learning.msnn_inference import AP_TYPES, MsnnSet, model_name
 from hlwnet_ros.learning.msnn_labels import CRITERIA
 from hlwnet_ros.physics.geometry import ap_positions, ap_types
 from hlwnet_ros.policies.base import Decision, Observation, Policy, PolicyContext
@@ -62,9 +66,9 @@ class MsAtcnnPolicy(Policy):
             raise ConfigError(f'--msnn-criterion must be one of {" | ".join(CRITERIA)}; '
                               f'got {criterion!r}')
         self.criterion = criterion
-        self.atcnn = atcnn if atcnn is not None else AtcnnModel.load(
+        self.atcnn = atcnn if atcnn is not None else _load_atcnn(
             ctx.options.get('atcnn_model'), self.scenario)
-        self.msnn = msnn if msnn is not None else MsnnSet.load(
+        self.msnn = msnn if msnn is not None else _load_msnn(
             criterion, ctx.options.get('msnn_models'), self.scenario)
         self.ap_xy = ap_positions(self.scenario)[:, :2]
         self.ap_types = ap_types(self.scenario)
@@ -74,15 +78,27 @@ class MsAtcnnPolicy(Policy):
     def decide(self, obs: Observation, ues: np.ndarray) -> Decision:
         """ATCNN host and MSNN interval for each due UE (Alg. 1, one pass per UE)."""
         ues = np.asarray(ues, dtype=np.int64)
-        hosts = self._atcnn_hosts(obs, ues)
-        feats = msnn_features(obs.sinr_db[ues], obs.positions[ues], obs.velocities[ues],
-                              hosts, self.ap_xy)
-        intervals = self.msnn.predict(self.ap_types[hosts], feats)
+        if len(ues) == 1:  # the common case: plain floats beat small-array numpy
+            hosts, intervals = self._decide_one(obs, int(ues[0]))
+        else:
+            hosts = self._atcnn_hosts(obs, ues)
+            feats = msnn_features(obs.sinr_db[ues], obs.positions[ues], obs.velocities[ues],
+                                  hosts, self.ap_xy)
+            intervals = self.msnn.predict(self.ap_types[hosts], feats)
         previous = self.hosts[ues]
         handovers = int(np.count_nonzero((previous >= 0) & (previous != hosts)))
         self.hosts[ues] = hosts
         return Decision(hosts=hosts, next_interval_s=intervals,
                         info={'handovers': handovers, 'msnn_criterion': self.criterion})
+
+    def _decide_one(self, obs: Observation, k: int) -> tuple:
+        host = int(self.atcnn.decide_one(obs.sinr_db, obs.rates_mbps, k))
+        x, y = obs.positions[k]
+        vx, vy = obs.velocities[k]
+        theta = movement_angle_one(x, y, vx, vy, *self.ap_xy[host])
+        interval = self.msnn.predict_one(int(self.ap_types[host]), float(obs.sinr_db[k, host]),
+                                         theta, math.hypot(vx, vy))
+        return np.array([host], dtype=np.int64), np.array([interval])
 
     def _atcnn_hosts(self, obs: Observation, ues: np.ndarray) -> np.ndarray:
         if len(ues) >= BATCH_FROM_UES:
@@ -93,3 +109,30 @@ class MsAtcnnPolicy(Policy):
     def ji2024_runtime_s(self, n_ues: int) -> float:
         """The authors' ATCNN + MSNN runtime per update (2 ms + 164 us), seconds."""
         return JI2024_ATCNN_RUNTIME_S + JI2024_MSNN_RUNTIME_S
+
+
+#: Loaded models by (file stamps, scenario hash): every trial builds a policy, and reading
+#: the .npz files again would cost more than a whole short run.
+_MODEL_CACHE = {}
+
+
+def _cached(paths, scenario, loader):
+    stamps = []
+    for path in map(Path, paths):
+        stat = path.stat() if path.is_file() else None
+        stamps.append((str(path), stat and stat.st_mtime_ns, stat and stat.st_size))
+    key = (tuple(stamps), scenario.physics_hash())
+    if key not in _MODEL_CACHE:
+        _MODEL_CACHE[key] = loader()  # raises (naming the file) before anything is cached
+    return _MODEL_CACHE[key]
+
+
+def _load_atcnn(path, scenario):
+    path = path if path is not None else shipped_model_path('atcnn', scenario.name)
+    return _cached([path], scenario, lambda: AtcnnModel.load(path, scenario))
+
+
+def _load_msnn(criterion, folder, scenario):
+    folder = Path(folder) if folder is not None else MODELS_DIR
+    paths = [folder / f'{model_name(criterion, t)}.npz' for t in AP_TYPES]
+    return _cached(paths, scenario, lambda: MsnnSet.load(criterion, folder, scenario))

@@ -2,8 +2,8 @@
 
 Each entry is ``name: ('module:Class', one-line summary)``. A module is imported only when
 its class is asked for (:func:`get_policy_class`), so GT's numba and the ATCNN family's
-weights load only for the runs that use them. Later policies (``atcnn``, ``ms-atcnn``,
-``atcnn-lr``, ``rnn-atcnn``) add one line each to :data:`POLICIES`.
+weights load only for the runs that use them. A new policy adds one entry to
+:data:`POLICIES`; its summary must equal the class's ``summary`` (a test checks this).
 """
 
 import importlib
@@ -21,11 +21,16 @@ POLICIES = {
            'game-theory load balancing (wang2017load): mutations from SSS towards the best '
            'mean satisfaction over the N_f strongest APs'),
     'atcnn': ('hlwnet_ros.policies.atcnn:AtcnnPolicy',
-              'ATCNN (target/condition neural net trained on GT labels) for all UEs every '
-              '--interval'),
+              'ATCNN: the trained target-condition network decides every UE every '
+              '--interval (mirror mapping to 100 slots)'),
     'ms-atcnn': ('hlwnet_ros.policies.ms_atcnn:MsAtcnnPolicy',
-                 'MS-ATCNN (paper Alg. 1): per UE, ATCNN picks the host and the MSNN of the '
-                 "host's AP type picks the next update interval"),
+                 'MS-ATCNN (paper Alg. 1): per UE, ATCNN picks the host and the MSNN of its '
+                 'AP type the next update interval'),
+    'atcnn-lr': ('hlwnet_ros.policies.atcnn_lr:AtcnnLrPolicy',
+                 "ATCNN@LR: ATCNN hosts, each UE's interval linear in its speed "
+                 '(1 m/s -> 2 s, 10 m/s -> 0.01 s)'),
+    'rnn-atcnn': ('hlwnet_ros.policies.rnn_atcnn:RnnAtcnnPolicy',
+                  "RNN-ATCNN: ATCNN hosts, intervals from one RNN over the UE's last 10 steps"),
 }
 
 

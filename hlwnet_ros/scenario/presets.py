@@ -6,7 +6,7 @@ import os
 import yaml
 
 from hlwnet_ros.errors import ConfigError
-from hlwnet_ros.scenario.config import Scenario
+from hlwnet_ros.scenario.config import Scenario, allowed_values
 
 #: The authors' published set-up (their code and saved SINR table, MODEL.md): the defaults
 #: of :class:`Scenario`. Their bugs are fixed, not copied (wall normals in the NLoS cosines).
@@ -26,21 +26,51 @@ PRESET_SUMMARIES = {
 }
 
 
+#: Field name -> declared type (``float``, ``int``, ``bool``, ``str`` or their names).
+_FIELD_TYPES = {f.name: f.type for f in dataclasses.fields(Scenario)}
+
+#: How :class:`Scenario` words a value of the wrong type (after the field name).
+_TYPE_ERROR_STARTS = ('must be a number', 'must be finite', 'must be an integer',
+                      'must be a string')
+
+
+def _typed(name: str, value):
+    """``value`` for field ``name``, an int widened to float for float fields.
+
+    YAML reads ``3`` as an int; widening keeps ``physics_hash()`` the same for 3 and 3.0.
+    """
+    if _FIELD_TYPES[name] in (float, 'float') and isinstance(value, int) \
+            and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
 def _coerce(name: str, text: str):
     """Convert an ``--set field=value`` string to the field's type."""
-    types = {f.name: f.type for f in dataclasses.fields(Scenario)}
-    if name not in types:
+    if name not in _FIELD_TYPES:
         raise ConfigError(f'unknown scenario field {name!r} (see `hlwnet scenario show ji2024`)')
-    kind = types[name]
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f'cannot parse value for {name}: {text!r} ({exc})') from None
-    if kind in (float, 'float') and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if kind in (str, 'str') and not isinstance(value, str):
+    if _FIELD_TYPES[name] in (str, 'str') and not isinstance(value, str):
         value = str(text)
-    return value
+    return _typed(name, value)
+
+
+def _build(base: Scenario, values: dict) -> Scenario:
+    """``base`` with ``values`` applied; a bad value's error also states the allowed values."""
+    try:
+        return dataclasses.replace(base, **values)
+    except ConfigError as exc:
+        # A value of the wrong type is reported as "FIELD must be a number, got ...":
+        # add the field's range, which the range and choice messages already state.
+        name, _, rest = str(exc).partition(' ')
+        if name in values and rest.startswith(_TYPE_ERROR_STARTS):
+            raise ConfigError(f'{exc} (allowed: {allowed_values(name)})') from None
+        raise
+    except TypeError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def parse_overrides(items) -> dict:
@@ -92,15 +122,7 @@ def load_scenario(name_or_file: str = 'ji2024', overrides=None) -> Scenario:
         values.update(overrides)
     else:
         values.update(parse_overrides(overrides))
-    known = {f.name for f in dataclasses.fields(Scenario)}
-    unknown = sorted(set(values) - known)
+    unknown = sorted(set(values) - set(_FIELD_TYPES))
     if unknown:
         raise ConfigError(f'unknown scenario field(s): {", ".join(unknown)}')
-    for key, val in list(values.items()):
-        kind = next(f.type for f in dataclasses.fields(Scenario) if f.name == key)
-        if kind in (float, 'float') and isinstance(val, int) and not isinstance(val, bool):
-            values[key] = float(val)
-    try:
-        return dataclasses.replace(base, **values)
-    except TypeError as exc:
-        raise ConfigError(str(exc)) from None
+    return _build(base, {key: _typed(key, val) for key, val in values.items()})

@@ -10,3 +10,4 @@ int32[] hosts                       # (N,) chosen host AP of every UE
 string policy                       # policy name, e.g. 'gt'
 float64 decision_runtime_s          # wall-clock time the decision took, seconds
 uint32 iterations                   # policy iterations (e.g. GT rounds); 0 = n/a
+uint64 effect_step                  # step at which the hosts take effect (step + runtime lag)

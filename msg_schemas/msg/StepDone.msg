@@ -1,11 +1,14 @@
 # Step completion: the sender finished everything it does for simulation step `step`.
-# Every ue_agent, access_point (and lb_controller) -> /hlwnet/step_done. The simulator
-# advances to step + 1 only when every expected (role, entity_id) reported. Reliable.
+# Every ue_agent (and lb_controller) -> /hlwnet/step_done; room_sim (ROLE_SIMULATOR) ->
+# /hlwnet/ues_done once every UE agent and the controller finished the step, which tells
+# the access points to allocate. The simulator advances to step + 1 only when every
+# expected sender reported (and every AP published its ApState of the step). Reliable.
 
 uint8 ROLE_UE = 1
 uint8 ROLE_AP = 2
 uint8 ROLE_CONTROLLER = 3
 uint8 ROLE_RECORDER = 4
+uint8 ROLE_SIMULATOR = 5
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
 builtin_interfaces/Time stamp       # simulation time of the step

@@ -16,3 +16,5 @@ float64 vy_mps
 int32 previous_host_ap              # host AP before this update; -1 = none
 int32 host_ap                       # host AP chosen at this update; -1 = none
 float64 next_interval_s             # seconds until this UE's next update (user-centric); 0 = n/a
+float64 decision_runtime_s          # wall-clock time the decision took, seconds (runtime lag)
+uint64 effect_step                  # step at which host_ap takes effect (step + runtime lag)

@@ -117,6 +117,10 @@ class Context:
             self.time_source = source
         return self.time_source
 
+    def clock_reader_gid(self) -> bytes:
+        """GUID of the shared ``/clock`` reader (listed under every sim-time node)."""
+        return self._clock_sub.gid
+
     # --- executor -----------------------------------------------------------------------
     def spin_once(self, timeout_sec=None) -> bool:
         """Handle what is ready, waiting up to ``timeout_sec`` (None: until something is)."""
@@ -128,6 +132,8 @@ class Context:
             wait_ns = self._wait_budget(deadline)
             keys = self.waitset.wait(wait_ns)
             worked = self._dispatch(keys)
+            if not self.ok:  # a callback shut the process down
+                return worked
             worked = self._run_timers() or worked
             if self._retry:
                 self._retry = [r for r in self._retry if r()]

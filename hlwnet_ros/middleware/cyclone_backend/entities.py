@@ -35,7 +35,7 @@ _PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
 def dds_qos(qos, user_data='', writer=False):
-    """cyclonedds ``Qos`` mirroring rmw_cyclonedds' mapping of a ROS QoS profile."""
+    """The cyclonedds ``Qos`` mirroring rmw_cyclonedds' mapping of a ROS QoS profile."""
     policies = [
         Policy.Reliability.Reliable(max_blocking_time=duration(seconds=MAX_BLOCKING_S))
         if qos.reliable else Policy.Reliability.BestEffort,

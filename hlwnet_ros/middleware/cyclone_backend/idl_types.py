@@ -30,7 +30,7 @@ class IdlTypes:
         self._cache = {}
 
     def get(self, typename: str, request_header: bool = False):
-        """IdlStruct class of ``typename`` (with the service header when asked)."""
+        """The IdlStruct class of ``typename`` (with the service header when asked)."""
         key = (typename, request_header)
         cls = self._cache.get(key)
         if cls is None:

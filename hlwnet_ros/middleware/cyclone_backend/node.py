@@ -48,6 +48,8 @@ class Node(GraphWaitMixin):
         time_type = self.context.registry.message_class('builtin_interfaces/msg/Time')
         source = self.context.sim_time_source(self._logger) if use_sim_time else None
         self._clock = Clock(time_type, source)
+        if source is not None:  # the process's /clock reader serves this node too (as rclpy's)
+            self._readers.append(self.context.clock_reader_gid())
         self.context.nodes.append(self)
         self.context.participant_info.mark_dirty()
 
@@ -184,6 +186,16 @@ class Node(GraphWaitMixin):
         """Names of every ROS node in the domain."""
         return [name for name, _ in self.get_node_names_and_namespaces()]
 
+    def get_publishers_info_by_topic(self, topic: str) -> list:
+        """Writers on ``topic``: ``{'node_name', 'node_namespace', 'topic_type', 'qos'}``."""
+        return self.context.graph_cache().endpoints_info(
+            names.dds_topic(self.resolve_topic_name(topic)), writers=True)
+
+    def get_subscriptions_info_by_topic(self, topic: str) -> list:
+        """Readers on ``topic`` (as :meth:`get_publishers_info_by_topic`)."""
+        return self.context.graph_cache().endpoints_info(
+            names.dds_topic(self.resolve_topic_name(topic)), writers=False)
+
     def get_topic_names_and_types(self):
         """``[(ROS topic name, [ROS type names])]`` known to discovery."""
         return self.context.graph_cache().topic_names_and_types()
@@ -203,4 +215,3 @@ class Node(GraphWaitMixin):
         if self in self.context.nodes:
             self.context.nodes.remove(self)
             self.context.participant_info.mark_dirty()
-

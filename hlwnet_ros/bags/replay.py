@@ -1,0 +1,114 @@
+"""``hlwnet replay``: republish a bag onto a live graph with its recorded timing.
+
+Every recorded topic gets a publisher with the QoS the bag lists for it (so a transient-local
+topology still reaches late joiners) and its messages are sent as the recorded CDR bytes,
+at wall time ``(log time - first log time) / rate`` after the start. ``/clock`` is replayed
+from the bag; a bag without it gets a ``/clock`` message at each new log time, so nodes with
+``use_sim_time:=true`` follow the replay. Between messages the node spins, so subscribers in
+the same process are served too. Service traffic is republished as plain topics
+(``<service>/request``, ``<service>/response``) of the request/response types.
+"""
+
+import time
+
+from hlwnet_ros.bags import metadata, schemas
+from hlwnet_ros.bags.reader import BagReader
+from hlwnet_ros.errors import ConfigError
+
+CLOCK_TOPIC = '/clock'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+MAX_RATE = 1000.0
+
+
+def check_rate(rate) -> float:
+    """``--rate`` as a float in (0, 1000] (ConfigError otherwise)."""
+    try:
+        value = float(rate)
+    except (TypeError, ValueError):
+        raise ConfigError(f'--rate must be a number in (0, {MAX_RATE:g}]; got {rate!r}') from None
+    if not 0.0 < value <= MAX_RATE:
+        raise ConfigError(f'--rate must be in (0, {MAX_RATE:g}]; got {rate!r}')
+    return value
+
+
+class Replayer:
+    """Republishes one bag through a middleware node.
+
+    Args:
+        path: the bag folder or ``.mcap`` file.
+        node: the node to publish from (default: a new ``hlwnet_replay`` node).
+        rate: playback speed factor (2 = twice as fast as recorded).
+        topics: topics to replay (default all).
+        delay_s: wall seconds to wait after creating the publishers, so subscribers match.
+    """
+
+    def __init__(self, path, node=None, rate=1.0, topics=None, delay_s=1.0):
+        self.rate = check_rate(rate)
+        if not delay_s >= 0:
+            raise ConfigError(f'--delay must be >= 0 seconds; got {delay_s!r}')
+        self.delay_s = float(delay_s)
+        self.path = path
+        self.topics = None if topics is None else list(topics)
+        self._node = node
+        self.published = {}
+        """``{topic: messages sent}`` after :meth:`run`."""
+
+    def _make_node(self):
+        from hlwnet_ros.middleware import Node
+        return Node('hlwnet_replay', argv=[])
+
+    def _publishers(self, node, bag):
+        reg = bag.registry
+        pubs = {}
+        for info in bag.topics():
+            if self.topics is not None and info.name not in self.topics:
+                continue
+            msg_type = reg.message_class(schemas.real_type(reg, info.type))
+            pubs[info.name] = node.create_publisher(
+                msg_type, info.name, metadata.qos_from_profiles(info.qos_profiles))
+        return pubs
+
+    def run(self) -> dict:
+        """Replay the bag once; returns ``{'messages', 'wall_s', 'sim_s', 'published'}``."""
+        import hlwnet_ros.middleware as mw
+        node = self._node or self._make_node()
+        with BagReader(self.path) as bag:
+            pubs = self._publishers(node, bag)
+            clock = None
+            if CLOCK_TOPIC not in bag.topic_types():
+                from hlwnet_ros.middleware.qos import BEST_EFFORT_CLOCK
+                clock = node.create_publisher(CLOCK_TYPE, CLOCK_TOPIC, BEST_EFFORT_CLOCK)
+            self._spin_for(mw, node, self.delay_s)
+            stats = self._play(mw, node, bag, pubs, clock)
+        return stats
+
+    def _play(self, mw, node, bag, pubs, clock):
+        time_type = bag.registry.message_class('builtin_interfaces/msg/Time')
+        clock_type = bag.registry.message_class(CLOCK_TYPE)
+        self.published = {topic: 0 for topic in pubs}
+        start_wall, first_ns, last_ns = time.monotonic(), None, None
+        for topic, _, log_ns, data in bag.raw_messages(list(pubs)):
+            first_ns = log_ns if first_ns is None else first_ns
+            due = start_wall + (log_ns - first_ns) / 1e9 / self.rate
+            self._spin_until(mw, node, due)
+            if clock is not None and log_ns != last_ns:
+                sec, nsec = divmod(log_ns, 1_000_000_000)
+                clock.publish(clock_type(clock=time_type(sec=sec, nanosec=nsec)))
+            last_ns = log_ns
+            pubs[topic].publish_raw(data)
+            self.published[topic] += 1
+        mw.spin_once(node, timeout_sec=0.0)
+        return {'messages': sum(self.published.values()), 'wall_s': time.monotonic() - start_wall,
+                'sim_s': 0.0 if first_ns is None else (last_ns - first_ns) / 1e9,
+                'published': dict(self.published)}
+
+    @staticmethod
+    def _spin_until(mw, node, due):
+        while True:
+            left = due - time.monotonic()
+            if left <= 0:
+                return
+            mw.spin_once(node, timeout_sec=min(left, 0.05))
+
+    def _spin_for(self, mw, node, seconds):
+        self._spin_until(mw, node, time.monotonic() + seconds)

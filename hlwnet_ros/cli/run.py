@@ -1,0 +1,122 @@
+r"""``hlwnet run``: the simulation as a ROS 2 node graph, one process per node.
+
+Example::
+
+    hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 10 --seed 1 \\
+        --mode lockstep --out bags/demo
+
+Takes the scenario, policy, mobility, seed and condition-information flags of
+``hlwnet simulate`` with the same defaults (except ``--ues``, 20 here). Exit codes: 0 every
+node ran to the end; 1 the run failed; 2 a bad flag; 3 the run completed degraded (a node
+was lost; ``<out>/summary.json`` says which).
+"""
+
+import argparse
+import time
+
+DESCRIPTION = (
+    'Run one trial as a node graph over the middleware (Cyclone DDS, or rclpy in a ROS 2 '
+    'install): room_sim, one access_point per AP, one ue_agent per UE, lb_controller for '
+    'network-centric policies such as gt, and metrics_recorder, each its own process '
+    '(--compose: all in one). Waits until every node and endpoint is discovered, runs in '
+    'lockstep (the simulator advances when every node has finished the step), stops the '
+    'nodes and prints a summary. With oracle condition information and ideal runtime lag '
+    'it reproduces `hlwnet simulate` (same seed). Writes OUT/summary.json (the keys of '
+    "`hlwnet simulate --json` plus a 'graph' section), OUT/params.yaml and OUT/logs/*.log.")
+
+#: Flags shared with ``hlwnet simulate`` (same names, defaults and meaning).
+SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--ues',
+                '--speed', '--mobility', '--duration', '--seed', '--condition-info',
+                '--runtime-lag')
+DEFAULT_UES = 20
+
+
+def add_scenario_flags(p, ues_default: int) -> None:
+    """The flags ``hlwnet run`` shares with ``hlwnet simulate`` (tests compare the two)."""
+    p.add_argument('--scenario', default='ji2024', metavar='NAME|FILE',
+                   help='scenario preset (ji2024, paper) or YAML file (default: ji2024)')
+    p.add_argument('--set', action='append', default=[], metavar='FIELD=VALUE',
+                   dest='overrides', help='override a scenario field (repeatable)')
+    p.add_argument('--policy', required=True,
+                   help='load-balancing policy (see `hlwnet policies`), e.g. ms-atcnn, gt')
+    p.add_argument('--interval', type=float, metavar='SECONDS',
+                   help='update interval of a network-centric policy, seconds (required for '
+                        'sss, gt, atcnn; rejected for user-centric policies)')
+    p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
+                   dest='options', help='policy option, e.g. msnn_criterion=5 (repeatable)')
+    p.add_argument('--ues', type=int, default=ues_default,
+                   help=f'number of UEs, 1..500 (default: {ues_default})')
+    p.add_argument('--speed', type=float, default=1.0, metavar='M_PER_S',
+                   help='average UE speed in (0, 5] m/s (default: 1)')
+    p.add_argument('--mobility', default='rwp',
+                   help='mobility model: rwp, gauss-markov, random-walk (default: rwp)')
+    p.add_argument('--duration', type=float, default=10.0, metavar='SECONDS',
+                   help='simulated time, seconds (default: 10)')
+    p.add_argument('--seed', type=int, default=0, help='seed of the trial (default: 0)')
+    p.add_argument('--condition-info', default='oracle', choices=('oracle', 'last-reported'),
+                   help='what a decision knows about the other UEs (default: oracle)')
+    p.add_argument('--runtime-lag', default='ideal', choices=('ideal', 'measured', 'ji2024'),
+                   help='delay from snapshot to effect: none, our measured runtime, or the '
+                        "authors' runtimes (default: ideal)")
+
+
+def add_parser(subparsers):
+    """Register ``run``."""
+    p = subparsers.add_parser('run', help='run the simulation as a ROS 2 node graph',
+                              description=DESCRIPTION)
+    add_scenario_flags(p, DEFAULT_UES)
+    p.add_argument('--mode', default='lockstep', choices=('lockstep',),
+                   help='lockstep: the simulator advances a step when every node has '
+                        'finished it (default)')
+    p.add_argument('--out', metavar='DIR', default=None,
+                   help='output folder (default: bags/run_YYYYmmdd_HHMMSS)')
+    p.add_argument('--compose', action='store_true',
+                   help='run every node in one process (like a component container)')
+    p.add_argument('--discovery-timeout', type=float, default=120.0, metavar='S',
+                   help='seconds to wait for every node and endpoint (default: 120)')
+    p.add_argument('--step-timeout', type=float, default=30.0, metavar='S',
+                   help='seconds a node may miss a lockstep phase before it is declared '
+                        'lost (default: 30)')
+    p.add_argument('--run-timeout', type=float, default=None, metavar='S',
+                   help='wall-clock limit of the run after discovery (default: 120 s + '
+                        '0.5 s per step)')
+    p.add_argument('--quiet', action='store_true', help='print nothing but errors')
+    p.set_defaults(func=run)
+
+
+def build_config(args):
+    """The :class:`RunConfig` of the parsed flags (validated as ``hlwnet simulate``'s)."""
+    from hlwnet_ros.cli.simulate import build_config as simulate_config
+    return simulate_config(argparse.Namespace(**vars(args), trials=1, workers=None))
+
+
+def options_from(args):
+    """The :class:`~hlwnet_ros.graph.orchestrator.RunOptions` of the parsed flags."""
+    from hlwnet_ros.errors import ConfigError
+    from hlwnet_ros.graph.orchestrator import RunOptions, check_out_dir
+    for flag, value in (('--discovery-timeout', args.discovery_timeout),
+                        ('--step-timeout', args.step_timeout),
+                        ('--run-timeout', args.run_timeout)):
+        if value is not None and not value > 0:
+            raise ConfigError(f'{flag} must be > 0 seconds; got {value}')
+    out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
+    check_out_dir(out)
+    return RunOptions(out_dir=out, compose=args.compose,
+                      discovery_timeout_s=args.discovery_timeout,
+                      step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)
+
+
+def run(args) -> int:
+    """Handle ``hlwnet run``; returns the exit code."""
+    import sys
+    from hlwnet_ros.graph.orchestrator import format_table, run_graph
+    cfg = build_config(args)
+    opts = options_from(args)
+    log = (lambda *a, **k: None) if args.quiet else (lambda text: print(text, flush=True))
+    outcome = run_graph(cfg, opts, log=log)
+    if not args.quiet and outcome.summary is not None:
+        print(format_table(outcome))
+    stream = sys.stdout if outcome.exit_code == 0 else sys.stderr
+    if outcome.exit_code or not args.quiet:
+        print(f'hlwnet run: {outcome.message} ({opts.out_dir})', file=stream)
+    return outcome.exit_code

@@ -1,0 +1,150 @@
+"""Starting node processes, capturing their logs, measuring them, and stopping them.
+
+How a node is started: ``ros2 run hlwnet_ros <node>`` when a ROS 2 install that has this
+package is sourced; else the console script next to this Python (``<venv>/bin/room_sim``)
+when it is installed; else ``python -m hlwnet_ros.nodes.<node>``. Each process gets its own
+process group (so its children go with it), its output in ``logs/<name>.log``, and
+one-thread BLAS (70 processes on 2 cores must not each spawn a thread pool).
+
+Stopping follows ``ros2 launch``: SIGINT, then SIGTERM after ``sigint_grace_s``, then
+SIGKILL after ``sigterm_grace_s``.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+PACKAGE = 'hlwnet_ros'
+#: Executable name -> module with ``main()`` (the console scripts of setup.py).
+EXECUTABLES = {
+    'room_sim': 'hlwnet_ros.nodes.room_sim',
+    'access_point': 'hlwnet_ros.nodes.access_point',
+    'ue_agent': 'hlwnet_ros.nodes.ue_agent',
+    'lb_controller': 'hlwnet_ros.nodes.lb_controller',
+    'metrics_recorder': 'hlwnet_ros.nodes.metrics_recorder',
+    'hlwnet_compose': 'hlwnet_ros.graph.compose',
+}
+#: One thread per numeric library in every node process.
+SINGLE_THREAD_ENV = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
+                     'MKL_NUM_THREADS': '1', 'NUMBA_NUM_THREADS': '1',
+                     'PYTHONUNBUFFERED': '1'}
+
+
+def ros2_has_package() -> bool:
+    """Whether ``ros2 run hlwnet_ros ...`` can work: a sourced install with this package."""
+    if shutil.which('ros2') is None:
+        return False
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        marker = Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages'
+        if prefix and (marker / PACKAGE).is_file():
+            return True
+    return False
+
+
+def node_command(executable: str) -> list:
+    """The command that starts node ``executable`` (see the module docstring)."""
+    if ros2_has_package():
+        return ['ros2', 'run', PACKAGE, executable]
+    script = Path(sys.executable).parent / executable
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    return [sys.executable, '-m', EXECUTABLES[executable]]
+
+
+class NodeProcess:
+    """One started node process.
+
+    Args:
+        name: node name (``ue_7``); also the log file's name.
+        executable: key of :data:`EXECUTABLES`.
+        ros_args: the arguments after the command (``--ros-args ...``).
+        log_dir: where ``<name>.log`` goes.
+        env: environment additions.
+    """
+
+    def __init__(self, name, executable, ros_args, log_dir, env=None):
+        self.name = name
+        self.executable = executable
+        self.command = node_command(executable) + list(ros_args)
+        self.log_path = Path(log_dir) / f'{name}.log'
+        self.env = dict(os.environ, **SINGLE_THREAD_ENV, **(env or {}))
+        self.proc = None
+        self.started_at = None
+        self.ended_at = None
+        self.peak_rss_mb = None
+        self.stopped_by = None
+        """Signal name that ended it (``None`` when it exited by itself)."""
+
+    def start(self) -> None:
+        """Launch the process (stdout and stderr to the log file)."""
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.log_path, 'wb') as log:
+            self.proc = subprocess.Popen(self.command, stdout=log, stderr=subprocess.STDOUT,
+                                         stdin=subprocess.DEVNULL, env=self.env,
+                                         start_new_session=True)
+        self.started_at = time.monotonic()
+
+    @property
+    def returncode(self):
+        """Exit code (negative: killed by that signal), ``None`` while running."""
+        if self.proc is None:
+            return None
+        code = self.proc.poll()
+        if code is not None and self.ended_at is None:
+            self.ended_at = time.monotonic()
+        return code
+
+    @property
+    def alive(self) -> bool:
+        """Whether the process is still running."""
+        return self.proc is not None and self.returncode is None
+
+    def sample_rss(self) -> None:
+        """Read the peak resident set size (``VmHWM``) while the process lives."""
+        if not self.alive:
+            return
+        try:
+            text = Path(f'/proc/{self.proc.pid}/status').read_text()
+        except OSError:
+            return
+        for line in text.splitlines():
+            if line.startswith('VmHWM:'):
+                self.peak_rss_mb = int(line.split()[1]) / 1024.0
+
+    def signal(self, sig) -> None:
+        """Send ``sig`` to the process group."""
+        if self.alive:
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def log_tail(self, lines: int = 5) -> str:
+        """The last ``lines`` lines of the log."""
+        try:
+            text = self.log_path.read_text(errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.rstrip().splitlines()[-lines:])
+
+
+def stop_all(procs, sigint_grace_s: float = 5.0, sigterm_grace_s: float = 5.0) -> None:
+    """SIGINT every live process, then SIGTERM, then SIGKILL (the ``ros2 launch`` order)."""
+    for sig, grace in ((signal.SIGINT, sigint_grace_s), (signal.SIGTERM, sigterm_grace_s),
+                       (signal.SIGKILL, 5.0)):
+        live = [p for p in procs if p.alive]
+        if not live:
+            return
+        for p in live:
+            p.stopped_by = sig.name
+            p.signal(sig)
+        deadline = time.monotonic() + grace
+        while time.monotonic() < deadline and any(p.alive for p in live):
+            time.sleep(0.05)
+    for p in procs:
+        if p.proc is not None:
+            p.proc.wait()

@@ -1,0 +1,283 @@
+"""``hlwnet run``: start the node graph, wait until it is discovered, run it, stop it.
+
+:func:`run_graph` writes ``<out>/params.yaml`` (a ROS 2 params file: the run's shared
+parameters under ``/**``), starts every node as its own process (or all in one with
+``compose``), waits until a probe node sees every expected node and endpoint (the
+:mod:`.contract`; a timeout names what is missing, a node that exits early is reported with
+the end of its log), lets the lockstep run to its end, stops what still runs (SIGINT,
+SIGTERM, SIGKILL), and completes ``<out>/summary.json``: the recorder's metrics (the keys
+of ``hlwnet simulate``'s JSON) plus a ``graph`` section with the nodes, their exit codes and
+peak RSS, the timings and any lost node. Logs are in ``<out>/logs/<node>.log``.
+
+Exit codes: 0 every node ran to the end; 3 the run completed degraded (a node was lost);
+1 it failed (no graph, no summary, or the simulator did not finish).
+"""
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import yaml
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.graph.contract import GraphShape, expectations
+from hlwnet_ros.graph.launcher import NodeProcess, stop_all
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.run_params import params_from_config
+
+EXIT_OK, EXIT_FAILED, EXIT_DEGRADED = 0, 1, 3
+PROBE_NODE = 'hlwnet_orchestrator'
+POLL_S = 0.1
+
+
+@dataclass
+class RunOptions:
+    """How to run the graph (besides the :class:`RunConfig`)."""
+
+    out_dir: str
+    compose: bool = False
+    discovery_timeout_s: float = 120.0
+    step_timeout_s: float = 30.0
+    run_timeout_s: Optional[float] = None
+    """Wall-clock limit after discovery; default 120 s + 0.5 s per simulated step."""
+    recorder: bool = True
+    extra_params: dict = field(default_factory=dict)
+    """More shared parameters (e.g. ``service_timeout_s``)."""
+
+
+@dataclass
+class RunOutcome:
+    """What :func:`run_graph` found."""
+
+    exit_code: int
+    summary: Optional[dict]
+    message: str
+    processes: list
+
+
+def write_params(cfg, opts: RunOptions, path: Path) -> None:
+    """The ROS 2 params file of the run (shared values under ``/**``)."""
+    shared = params_from_config(cfg, step_timeout_s=float(opts.step_timeout_s),
+                                expect_recorder=bool(opts.recorder), use_sim_time=True,
+                                output_dir=str(Path(opts.out_dir).resolve()),
+                                **opts.extra_params)
+    with open(path, 'w', encoding='utf-8') as fh:
+        fh.write('# hlwnet run: the parameters every node of this run was started with\n')
+        yaml.safe_dump({'/**': {'ros__parameters': shared}}, fh, sort_keys=False)
+
+
+def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> list:
+    """The :class:`NodeProcess` of every node (not started)."""
+    base = ['--ros-args', '--params-file', str(params_file)]
+    if opts.compose:
+        return [NodeProcess('hlwnet_compose', 'hlwnet_compose', base, log_dir)]
+    from hlwnet_ros.nodes.deciders import uses_controller
+
+    def node(name, exe, **params):
+        extra = ['-r', f'__node:={name}'] + [a for k, v in params.items()
+                                             for a in ('-p', f'{k}:={v}')]
+        return NodeProcess(name, exe, base + extra, log_dir)
+    procs = [node(topics.SIM_NODE, 'room_sim')]
+    procs += [node(topics.ap_node(a), 'access_point', ap_id=a)
+              for a in range(cfg.scenario.n_aps)]
+    procs += [node(topics.ue_node(k), 'ue_agent', ue_id=k) for k in range(cfg.ues)]
+    if uses_controller(cfg.policy):
+        procs.append(node(topics.CONTROLLER_NODE, 'lb_controller'))
+    if opts.recorder:
+        procs.append(node(topics.RECORDER_NODE, 'metrics_recorder'))
+    return procs
+
+
+def _shape(cfg, recorder):
+    from hlwnet_ros.nodes.run_params import RunParams
+    params = RunParams(scenario=cfg.scenario, policy=cfg.policy, interval_s=cfg.interval_s,
+                       n_ues=cfg.ues, speed_mps=cfg.speed_mps, mobility=cfg.mobility,
+                       duration_s=cfg.duration_s, seed=cfg.seed,
+                       condition_info=cfg.condition_info, runtime_lag=cfg.runtime_lag)
+    return GraphShape.of(params, recorder=recorder)
+
+
+def _warm_map(cfg) -> None:
+    """Build the SINR map once here, so room_sim only loads it from the disk cache."""
+    if cfg.scenario.channel_mode == 'map':
+        from hlwnet_ros.physics.sinr_map import load_or_build
+        load_or_build(cfg.scenario)
+
+
+def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
+    """Run ``cfg`` (one trial, seed ``cfg.seed``) as a node graph; see the module docstring."""
+    out = Path(opts.out_dir)
+    log_dir = out / 'logs'
+    log_dir.mkdir(parents=True, exist_ok=True)
+    for stale in [out / 'summary.json', out / 'room_sim.json', *log_dir.glob('*.log')]:
+        stale.unlink(missing_ok=True)
+    params_file = out / 'params.yaml'
+    write_params(cfg, opts, params_file)
+    _warm_map(cfg)
+    import hlwnet_ros.middleware as mw
+    probe = mw.Node(PROBE_NODE, argv=[])
+    procs = plan_processes(cfg, opts, params_file, log_dir)
+    timings = {}
+    try:
+        started = time.monotonic()
+        for p in procs:
+            p.start()
+        log(f'started {len(procs)} process(es); waiting for the graph')
+        problem = _wait_for_graph(probe, _shape(cfg, opts.recorder), procs, opts)
+        timings['discovery_s'] = time.monotonic() - started
+        if problem:
+            return _fail(procs, problem)
+        log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
+            f'{cfg.n_steps} lockstep steps')
+        run_start = time.monotonic()
+        problem = _wait_for_end(procs, opts, cfg)
+        timings['run_s'] = time.monotonic() - run_start
+    except KeyboardInterrupt:
+        stop_all(procs)
+        raise
+    finally:
+        mw.shutdown()
+    for p in procs:
+        p.sample_rss()
+    stop_all(procs)
+    return _outcome(cfg, opts, procs, timings, problem)
+
+
+def _early_exits(procs, finishers=()) -> list:
+    return [p for p in procs if p.returncode is not None and p.name not in finishers]
+
+
+def _wait_for_graph(probe, shape, procs, opts) -> Optional[str]:
+    """``None`` once the graph is complete; else why it never was."""
+    import hlwnet_ros.middleware as mw
+    expect = expectations(shape)
+    deadline = time.monotonic() + opts.discovery_timeout_s
+    while True:
+        gone = _early_exits(procs)
+        if gone:
+            return '; '.join(f'node {p.name} exited with code {p.returncode} before the graph '
+                             f'was up:\n{p.log_tail()}' for p in gone[:3])
+        missing = probe.missing_from_graph(**expect)
+        if not missing:
+            return None
+        if time.monotonic() > deadline:
+            more = f' (+{len(missing) - 12} more)' if len(missing) > 12 else ''
+            return (f'the graph was not discovered within {opts.discovery_timeout_s:g} s; '
+                    f'missing: {"; ".join(missing[:12])}{more}')
+        mw.spin_once(probe, timeout_sec=POLL_S)
+        for p in procs:
+            p.sample_rss()
+
+
+def _wait_for_end(procs, opts, cfg) -> Optional[str]:
+    """Wait for the simulator and the recorder to finish; ``None`` or the reason they did not."""
+    finishers = {'hlwnet_compose'} if opts.compose else \
+        {topics.SIM_NODE} | ({topics.RECORDER_NODE} if opts.recorder else set())
+    limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
+    deadline = time.monotonic() + limit
+    last_rss = 0.0
+    while any(p.alive for p in procs if p.name in finishers):
+        if time.monotonic() > deadline:
+            return f'the run did not finish within {limit:g} s'
+        if time.monotonic() - last_rss > 1.0:
+            for p in procs:
+                p.sample_rss()
+            last_rss = time.monotonic()
+        time.sleep(POLL_S)
+    failed = [p for p in procs if p.name in finishers and p.returncode not in (0, None)]
+    if failed:
+        return '; '.join(f'{p.name} exited with code {p.returncode}:\n{p.log_tail()}'
+                         for p in failed)
+    return None
+
+
+def _fail(procs, message) -> RunOutcome:
+    stop_all(procs)
+    return RunOutcome(EXIT_FAILED, None, message, procs)
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
+    out = Path(opts.out_dir)
+    summary = _read_json(out / 'summary.json')
+    sim = _read_json(out / 'room_sim.json')
+    nodes = {p.name: {'kind': p.executable, 'exit_code': p.returncode,
+                      'stopped_by': p.stopped_by, 'peak_rss_mb': p.peak_rss_mb,
+                      'log': str(p.log_path)} for p in procs}
+    lost = dict((sim or {}).get('lost', {}))
+    early = {p.name: p.returncode for p in procs if p.stopped_by is None
+             and p.name not in (topics.SIM_NODE, topics.RECORDER_NODE, 'hlwnet_compose')}
+    graph = {'mode': 'lockstep', 'compose': opts.compose, 'processes': len(procs),
+             'discovery_s': timings.get('discovery_s'), 'run_s': timings.get('run_s'),
+             'lockstep_wall_s': (sim or {}).get('lockstep_wall_s'),
+             'steps_per_s': (sim or {}).get('steps_per_s'), 'room_sim': sim,
+             'nodes_lost': sorted(set(lost) | set(early)), 'nodes': nodes,
+             'rss_mb_by_kind': rss_by_kind(procs)}
+    if summary is None or problem:
+        message = problem or 'the recorder wrote no summary.json'
+        return RunOutcome(EXIT_FAILED, summary, message, procs)
+    summary.setdefault('graph', {}).update(graph)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    complete = summary['graph'].get('complete', False)
+    bad_exit = [p.name for p in procs if p.returncode not in (0, None)]
+    if complete and not graph['nodes_lost'] and not bad_exit:
+        return RunOutcome(EXIT_OK, summary, 'every node ran to the end', procs)
+    reasons = []
+    if graph['nodes_lost']:
+        reasons.append(f'lost: {", ".join(graph["nodes_lost"])}')
+    if bad_exit:
+        reasons.append(f'non-zero exit: {", ".join(bad_exit)}')
+    if not complete:
+        reasons.append('the record is incomplete: '
+                       + '; '.join(summary['graph'].get('missing', [])))
+    return RunOutcome(EXIT_DEGRADED, summary, 'degraded run (' + '; '.join(reasons) + ')',
+                      procs)
+
+
+def rss_by_kind(procs) -> dict:
+    """``{kind: {'count', 'max_mb', 'median_mb'}}`` of the processes' peak RSS."""
+    import statistics
+    kinds = {}
+    for p in procs:
+        if p.peak_rss_mb is not None:
+            kinds.setdefault(p.executable, []).append(p.peak_rss_mb)
+    return {k: {'count': len(v), 'max_mb': max(v), 'median_mb': statistics.median(v)}
+            for k, v in sorted(kinds.items())}
+
+
+def format_table(outcome: RunOutcome) -> str:
+    """The node table and the run's metrics, for the terminal."""
+    lines = [f'{"node kind":<18} {"count":>5} {"exit codes":<16} {"peak RSS MB":>12}']
+    by_kind = {}
+    for p in outcome.processes:
+        by_kind.setdefault(p.executable, []).append(p)
+    for kind, procs in by_kind.items():
+        codes = sorted({str(p.returncode) for p in procs})
+        rss = [p.peak_rss_mb for p in procs if p.peak_rss_mb is not None]
+        lines.append(f'{kind:<18} {len(procs):>5} {",".join(codes):<16} '
+                     f'{max(rss) if rss else float("nan"):>12.1f}')
+    s = outcome.summary
+    if s is not None:
+        from hlwnet_ros.cli.simulate import format_summary
+        g = s.get('graph', {})
+        lines += ['', format_summary(s)]
+        if g.get('lockstep_wall_s') is not None:
+            lines.append(f"graph         discovery {g['discovery_s']:.1f} s, lockstep "
+                         f"{g['lockstep_wall_s']:.1f} s ({g['steps_per_s']:.0f} steps/s); "
+                         f"lost: {', '.join(g['nodes_lost']) or 'none'}")
+    return '\n'.join(lines)
+
+
+def check_out_dir(path: str) -> None:
+    """ConfigError unless ``path`` can be the run's output folder."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f'--out {path} exists and is not a folder')

@@ -1,0 +1,182 @@
+"""``access_point``: one AP of the network (parameter ``ap_id``; 16 = WiFi in ji2024).
+
+Serves ``/ap_<k>/admit_handover`` (the first leg of a handover, or a UE's initial
+association), ``/ap_<k>/release`` (the last leg) and ``/ap_<k>/get_update_interval`` (the
+MSNN of this AP's type, MODEL.md section 8.1). It keeps the set of attached UEs; when the
+simulator announces on ``/hlwnet/ues_done`` that every UE has finished step ``n``, it
+allocates its time (TDMA shares of ``network.allocation``) and publishes ``/ap_<k>/state``
+for step ``n``, which is also its step completion for the lockstep barrier.
+
+Run: ``ros2 run hlwnet_ros access_point --ros-args -r __node:=ap_3 -p ap_id:=3
+--params-file run.yaml``.
+"""
+
+import math
+
+import numpy as np
+
+from hlwnet_ros.middleware import Node
+from hlwnet_ros.network.allocation import pf_shares
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
+from hlwnet_ros.nodes.conversions import decode
+from hlwnet_ros.nodes.process import main_for
+from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.physics.geometry import ap_types
+
+
+class AccessPoint(GraphNodeMixin, Node):
+    """Admission, release, MSNN and TDMA allocation of one access point."""
+
+    def __init__(self, argv=None):
+        super().__init__('access_point', argv=argv)
+        params = declare_run_params(self)
+        self.init_graph_node(params)
+        self.ap_id = check_id('ap_id', self.declare_parameter(
+            'ap_id', -1, 'index of this AP (0-based; the WiFi AP is the last)').value,
+            params.n_aps, 'AP index')
+        self.ap_type = int(ap_types(params.scenario)[self.ap_id])
+        self.attached = set()
+        self.admitted = self.released = 0
+        self.next_step = 0
+        self._pending_step = None
+        self._snapshots = {}
+        self._msnn = None
+        self._msnn_error = None
+        from hlwnet_ros.nodes.deciders import AGENT_DECIDERS
+        if getattr(AGENT_DECIDERS.get(params.policy), 'asks_msnn', False):
+            self._load_msnn()  # fail at start, not at the first update
+        self._state_type = self.msg_type(topics.AP_STATE_TYPE)
+        self.state_pub = self.create_publisher(self._state_type, topics.ap_state(self.ap_id),
+                                               topics.AP_STATE_QOS)
+        self._admit_type = self.srv_type(topics.ADMIT_TYPE)
+        release = self.srv_type(topics.RELEASE_TYPE)
+        self.create_service(self._admit_type, topics.admit_service(self.ap_id), self.on_admit)
+        self.create_service(release, topics.release_service(self.ap_id), self.on_release)
+        self.create_service(self.srv_type(topics.INTERVAL_TYPE),
+                            topics.interval_service(self.ap_id), self.on_interval)
+        self.create_subscription(topics.TYPES[topics.UES_DONE], topics.UES_DONE,
+                                 self.on_ues_done, topics.QOS[topics.UES_DONE])
+        self.pf = params.scenario.allocation == 'pf'
+        if self.pf:  # proportional fairness needs this step's capacities and rates
+            self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
+            self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot,
+                                     topics.QOS[topics.SNAPSHOT], raw=True)
+        self.subscribe_topology()
+        self.get_logger().info(f'AP {self.ap_id} (type {self.ap_type}) ready')
+
+    # --- services ---------------------------------------------------------------------
+    def on_admit(self, request, response):
+        """Admit a UE (first leg of a handover); no admission limit (as the engine)."""
+        received = self.get_clock().wall_msg()
+        reason = self._admission_problem(request)
+        response.handover_id, response.ue_id, response.ap_id = (
+            request.handover_id, request.ue_id, self.ap_id)
+        response.ap_received = received
+        response.accepted = reason == response.REASON_OK
+        response.reason = reason
+        if response.accepted:
+            self.attached.add(int(request.ue_id))
+            self.admitted += 1
+            response.ap_committed = self.get_clock().wall_msg()
+        response.n_attached = len(self.attached)
+        return response
+
+    def _admission_problem(self, request) -> int:
+        resp = self._admit_type.Response
+        if not 0 <= request.ue_id < self.params.n_ues:
+            return resp.REASON_UNKNOWN_UE
+        if request.to_ap != self.ap_id:
+            return resp.REASON_WRONG_AP
+        if not (math.isfinite(request.rate_mbps) and request.rate_mbps > 0
+                and math.isfinite(request.sinr_db)):
+            return resp.REASON_INVALID
+        return resp.REASON_OK
+
+    def on_release(self, request, response):
+        """Let a UE go (last leg of a handover)."""
+        ue = int(request.ue_id)
+        response.handover_id, response.ue_id = request.handover_id, request.ue_id
+        response.released = request.ap_id == self.ap_id and ue in self.attached
+        if response.released:
+            self.attached.discard(ue)
+            self.released += 1
+            response.old_ap_released = self.get_clock().wall_msg()
+        response.n_attached = len(self.attached)
+        return response
+
+    def on_interval(self, request, response):
+        """The next update interval of a UE hosted here, from this AP type's MSNN."""
+        response.ue_id, response.ap_id, response.ap_type = (
+            request.ue_id, self.ap_id, self.ap_type)
+        inputs = (float(request.sinr_db), float(request.theta_rad), float(request.speed_mps))
+        valid = (0 <= request.ue_id < self.params.n_ues and all(map(math.isfinite, inputs))
+                 and 0.0 <= inputs[1] <= math.pi + 1e-9 and inputs[2] >= 0.0)
+        model = self._load_msnn(strict=False) if valid else None
+        response.valid = model is not None
+        response.interval_s = model.interval_s(*inputs) if model is not None else 0.0
+        return response
+
+    def _load_msnn(self, strict=True):
+        """This AP type's MSNN (loaded once); with ``strict=False`` ``None`` if it fails."""
+        if self._msnn is None and self._msnn_error is None:
+            from hlwnet_ros.errors import ModelFileError
+            from hlwnet_ros.nodes.msnn_numpy import PyMsnn
+            options = self.params.policy_options
+            try:
+                self._msnn = PyMsnn.load(options.get('msnn_criterion', 'paper'), self.ap_type,
+                                         options.get('msnn_models'), self.params.scenario)
+            except ModelFileError as exc:
+                if strict:
+                    raise
+                self._msnn_error = str(exc)
+                self.get_logger().error(f'no MSNN to answer get_update_interval: {exc}')
+        return self._msnn
+
+    # --- lockstep -----------------------------------------------------------------------
+    def on_snapshot(self, data) -> None:
+        """Keep the snapshot of the step being allocated (proportional fairness only)."""
+        msg = decode(self._snapshot_type, data, self.get_logger(), n_ues=self.params.n_ues,
+                     n_aps=self.params.n_aps)
+        if msg is not None and msg.step >= self.next_step:
+            self._snapshots[int(msg.step)] = msg
+            self._try_publish()
+
+    def on_ues_done(self, msg) -> None:
+        """Every UE has finished step ``msg.step``: allocate and publish the state."""
+        if msg.role != msg.ROLE_SIMULATOR or msg.step != self.next_step:
+            return
+        self._pending_step = int(msg.step)
+        self._try_publish()
+
+    def _try_publish(self) -> None:
+        step = self._pending_step
+        if step is None or (self.pf and step not in self._snapshots):
+            return
+        ues = np.array(sorted(self.attached), dtype=np.int32)
+        shares = self._shares(step, ues)
+        self.state_pub.publish(self._state_type(
+            stamp=self.stamp_of(step), step=step, ap_id=self.ap_id, ap_type=self.ap_type,
+            n_attached=len(ues), attached_ues=ues, time_share=shares,
+            handovers_admitted=self.admitted, handovers_released=self.released))
+        self._pending_step = None
+        self.next_step = step + 1
+        self._snapshots = {s: m for s, m in self._snapshots.items() if s > step}
+
+    def _shares(self, step: int, ues: np.ndarray) -> np.ndarray:
+        """TDMA shares of the attached UEs (``network.allocation``, restricted to this AP)."""
+        if not len(ues):
+            return np.zeros(0)
+        if not self.pf:
+            return np.full(len(ues), 1.0 / len(ues))
+        snap = self._snapshots[step]
+        cap = np.asarray(snap.capacity_mbps, dtype=float).reshape(snap.n_ues, snap.n_aps)
+        rates = np.asarray(snap.rates_mbps, dtype=float)
+        return pf_shares(np.zeros(len(ues), dtype=np.int64), cap[ues, self.ap_id], rates[ues])
+
+
+main = main_for(AccessPoint, 'access_point')
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""What every graph node shares: message classes, sim-time stamps, the topology check.
+
+:class:`GraphNodeMixin` is mixed into each node class next to the middleware ``Node``.
+Stamps are taken from the step (``step * step_s``), not from the node's clock: in lockstep
+a ``/clock`` message (best effort) may arrive after the step's data, and the stamp must not
+depend on that race. The clock still follows ``/clock`` with ``use_sim_time:=true``.
+"""
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.middleware import get_message_type, get_service_type
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.conversions import stamp
+
+
+class GraphNodeMixin:
+    """Helpers for nodes that know the run (``self.params``, a :class:`RunParams`)."""
+
+    finishes = False
+    """Whether the process may end when this node is done (see :mod:`.process`)."""
+    exit_code = None
+
+    def msg_type(self, name):
+        """Message class of ``name`` (``pkg/msg/Name``)."""
+        return get_message_type(name)
+
+    def srv_type(self, name):
+        """Service type of ``name`` (``pkg/srv/Name``)."""
+        return get_service_type(name)
+
+    def stamp_of(self, step: int):
+        """``builtin_interfaces/Time`` of ``step`` in simulation time."""
+        return stamp(step, self.params.step_s, self._time_type)
+
+    def init_graph_node(self, params) -> None:
+        """Remember the run and prepare the stamp type and the fatal-error slot."""
+        self.params = params
+        self._time_type = get_message_type('builtin_interfaces/msg/Time')
+        self._fatal = None
+
+    def subscribe_topology(self) -> None:
+        """Check the simulator's topology against this node's scenario when it arrives."""
+        self.create_subscription(topics.TYPES[topics.TOPOLOGY], topics.TOPOLOGY,
+                                 self.on_topology, topics.QOS[topics.TOPOLOGY])
+
+    def on_topology(self, msg) -> None:
+        """A topology of another scenario means the nodes were started inconsistently."""
+        mine = self.params.scenario.physics_hash()
+        if msg.physics_hash != mine or msg.n_ues != self.params.n_ues:
+            self.fail(f'the simulator runs scenario hash {msg.physics_hash} with {msg.n_ues} '
+                      f'UEs; this node was started for hash {mine} with {self.params.n_ues} '
+                      'UEs: give every node the same parameters')
+
+    def fail(self, message: str) -> None:
+        """Stop the process at the next tick with ``message`` (exit code 2)."""
+        self.get_logger().error(message)
+        self._fatal = message
+
+    def tick(self) -> None:
+        """Run after every spin; raises the error recorded by :meth:`fail`."""
+        if self._fatal is not None:
+            raise ConfigError(self._fatal)
+
+
+def check_id(name: str, value: int, count: int, what: str) -> int:
+    """``value`` if it is in ``[0, count)``; else ConfigError naming parameter ``name``."""
+    if not 0 <= value < count:
+        raise ConfigError(f'parameter {name} = {value} is not a valid {what}: it must be in '
+                          f'[0, {count - 1}] (set it with --ros-args -p {name}:=K)')
+    return value

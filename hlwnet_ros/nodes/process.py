@@ -1,0 +1,81 @@
+"""The loop of a node process: spin, let every node check its deadlines, stop when done.
+
+Like :func:`hlwnet_ros.middleware.entry.run_node`, plus two things lockstep nodes need:
+after every spin each node's ``tick()`` runs (barrier and service timeouts are wall-clock
+deadlines, and nodes run on sim time, whose timers do not advance while the graph waits),
+and a node that finishes its part (room_sim after the last step, the recorder after
+writing the summary) sets ``exit_code``, which ends the process once every node that
+``finishes`` has done so. Others spin until Ctrl-C / SIGTERM (``ros2 launch`` stops them).
+"""
+
+import signal
+import sys
+import traceback
+
+from hlwnet_ros.errors import HlwnetError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+SPIN_S = 0.05
+"""Longest wait for work before the nodes' ``tick`` runs again, seconds."""
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _exit_code(nodes):
+    """The process exit code once every finishing node is done, else ``None``."""
+    finishing = [n for n in nodes if getattr(n, 'finishes', False)]
+    if not finishing or any(n.exit_code is None for n in finishing):
+        return None
+    return max(n.exit_code for n in finishing)
+
+
+def spin_nodes(nodes, *, until_done=True) -> int:
+    """Spin ``nodes`` (sharing one process) until they finish or the process is stopped."""
+    import hlwnet_ros.middleware as mw
+    first = nodes[0]
+    while True:
+        mw.spin_once(first, timeout_sec=SPIN_S)
+        for node in nodes:
+            tick = getattr(node, 'tick', None)
+            if tick is not None:
+                tick()
+        code = _exit_code(nodes) if until_done else None
+        if code is not None:
+            return code
+
+
+def run_nodes(factory, *, name='node') -> int:
+    """Build the nodes with ``factory()`` (one node or a list), spin them, return the exit code.
+
+    A :class:`~hlwnet_ros.errors.HlwnetError` (a bad parameter: exit 2) prints
+    ``<name>: error: <message>``; any other exception prints its traceback (exit 1).
+    """
+    import hlwnet_ros.middleware as mw
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        nodes = factory()
+        nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+        return spin_nodes(nodes)
+    except HlwnetError as err:
+        print(f'{name}: error: {err}', file=sys.stderr, flush=True)
+        return err.exit_code
+    except KeyboardInterrupt:
+        return EXIT_OK
+    except Exception:  # noqa: BLE001 - a node bug: say where, exit non-zero
+        traceback.print_exc()
+        return EXIT_FAILED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        mw.shutdown()
+
+
+def main_for(node_class, name):
+    """A console-script ``main(argv=None)`` running one ``node_class(argv)`` node."""
+    def main(argv=None) -> int:
+        argv = sys.argv[1:] if argv is None else list(argv)
+        return run_nodes(lambda: node_class(argv), name=name)
+    main.__doc__ = f'Entry point of ``{name}``; returns the exit code (2 for a bad parameter).'
+    return main

@@ -1,0 +1,285 @@
+"""``room_sim``: the physical world of the run, and the lockstep clock.
+
+Owns physics, mobility and traffic (the engine's :class:`~hlwnet_ros.engine.world.World`
+inside a :class:`~.sim_runner.GraphTrialRunner`). Each step ``n``:
+
+1. publishes ``/clock``, the ``NetworkSnapshot`` and every ``/ue_<k>/channel_state``
+   (with the association in effect before this step's landings);
+2. **UE phase**: waits until every UE agent (and ``lb_controller``) sent ``StepDone`` for
+   ``n``, each UE that was due its ``UeFeedback`` and a controller its ``HostAssignment``;
+3. publishes ``StepDone`` (role simulator) on ``/hlwnet/ues_done``;
+4. **AP phase**: waits for every ``/ap_<k>/state`` of ``n``;
+5. books the decisions, lands them, computes each UE's throughput from the APs' shares,
+   publishes ``StepThroughput`` and advances the world.
+
+A node that misses a phase for ``step_timeout_s`` is declared lost (logged, and reported
+in ``room_sim.json``); the run goes on without it. Before step 0 it waits (up to
+``start_timeout_s``) until every expected endpoint is matched. It exits after the last step.
+"""
+
+import json
+import os
+import time
+
+import numpy as np
+
+from hlwnet_ros.errors import HlwnetError
+from hlwnet_ros.middleware import Node
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.barrier import PhaseBarrier
+from hlwnet_ros.nodes.common import GraphNodeMixin
+from hlwnet_ros.nodes.conversions import ap_view, channel_state_msg, snapshot_msg
+from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
+from hlwnet_ros.nodes.process import main_for
+from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.nodes.sim_runner import GraphDecision, GraphTrialRunner
+
+REPORT_FILE = 'room_sim.json'
+
+
+class RoomSim(GraphNodeMixin, Node):
+    """The simulator node (see the module docstring)."""
+
+    finishes = True
+
+    def __init__(self, argv=None):
+        super().__init__('room_sim', argv=argv)
+        params = declare_run_params(self)
+        self.init_graph_node(params)
+        self.output_dir = self.declare_parameter(
+            'output_dir', '', "folder for room_sim.json ('' = none)").value
+        self.start_timeout_s = self.declare_parameter(
+            'start_timeout_s', 120.0, 'seconds to wait for the graph before step 0').value
+        self.linger_s = self.declare_parameter(
+            'linger_s', 1.0, 'seconds to keep delivering after the last step').value
+        self.cfg = params.run_config()
+        self.runner = GraphTrialRunner(self.cfg, self.cfg.seed)
+        self.controlled = uses_controller(params.policy)
+        self.barrier = PhaseBarrier(params.step_timeout_s)
+        self.phase = 'start'
+        self._created = time.monotonic()
+        self._finish_at = None
+        self._wall = {'first_step': None, 'last_step': None}
+        self._make_endpoints()
+        self._publish_topology()
+        self.get_logger().info(f'{params.n_ues} UEs, {params.n_aps} APs, {params.policy}, '
+                               f'{self.runner.n_steps} steps; waiting for the graph')
+
+    # --- endpoints ----------------------------------------------------------------------
+    def _make_endpoints(self) -> None:
+        p, qos, types = self.params, topics.QOS, topics.TYPES
+        self._types = {name: self.msg_type(types[name]) for name in
+                       (topics.SNAPSHOT, topics.THROUGHPUT, topics.UES_DONE, topics.TOPOLOGY)}
+        self._clock_type = self.msg_type(topics.CLOCK_TYPE)
+        self._channel_type = self.msg_type(topics.CHANNEL_STATE_TYPE)
+        self.pubs = {name: self.create_publisher(self._types[name], name, qos[name])
+                     for name in self._types}
+        self.clock_pub = self.create_publisher(self._clock_type, topics.CLOCK,
+                                               qos[topics.CLOCK])
+        self.channel_pubs = [self.create_publisher(self._channel_type,
+                                                   topics.channel_state(k),
+                                                   topics.CHANNEL_STATE_QOS)
+                             for k in range(p.n_ues)]
+        from hlwnet_ros.middleware.validation import message_validator
+        check = message_validator(n_ues=p.n_ues, n_aps=p.n_aps)
+        self.subs = {
+            topics.STEP_DONE: self.create_subscription(
+                types[topics.STEP_DONE], topics.STEP_DONE, self.on_step_done,
+                qos[topics.STEP_DONE], validate=check),
+            topics.FEEDBACK: self.create_subscription(
+                types[topics.FEEDBACK], topics.FEEDBACK, self.on_feedback,
+                qos[topics.FEEDBACK], validate=check)}
+        if self.controlled:
+            self.subs[topics.ASSIGNMENT] = self.create_subscription(
+                types[topics.ASSIGNMENT], topics.ASSIGNMENT, self.on_assignment,
+                qos[topics.ASSIGNMENT], validate=check)
+        self.ap_subs = [self.create_subscription(topics.AP_STATE_TYPE, topics.ap_state(a),
+                                                 self.on_ap_state, topics.AP_STATE_QOS,
+                                                 validate=check)
+                        for a in range(p.n_aps)]
+
+    def _publish_topology(self) -> None:
+        from hlwnet_ros.physics.geometry import ap_positions, ap_types
+        sc = self.params.scenario
+        self.pubs[topics.TOPOLOGY].publish(self._types[topics.TOPOLOGY](
+            stamp=self.stamp_of(0), n_aps=sc.n_aps, n_ues=self.params.n_ues,
+            wifi_index=sc.wifi_index, ap_positions_m=ap_positions(sc),
+            ap_types=ap_types(sc).astype(np.uint8), room_length_m=sc.room_length_m,
+            room_width_m=sc.room_width_m, room_height_m=sc.room_height_m, step_s=sc.step_s,
+            scenario_name=sc.name, physics_hash=sc.physics_hash(),
+            scenario_json=json.dumps(sc.to_dict(), sort_keys=True),
+            run_json=json.dumps(self.cfg.to_dict(), sort_keys=True, default=str)))
+
+    # --- what the graph must offer before step 0 ----------------------------------------
+    def unmatched(self) -> list:
+        """The endpoint matches still missing before step 0, as readable strings."""
+        p = self.params
+        rec = int(p.expect_recorder)
+        needs_snapshot = getattr(AGENT_DECIDERS.get(p.policy), 'needs_network', False)
+        want_readers = [(pub, 1, f'a reader of {topics.channel_state(k)} (ue_{k})')
+                        for k, pub in enumerate(self.channel_pubs)]
+        want_readers += [
+            (self.pubs[topics.SNAPSHOT], p.n_ues * needs_snapshot + int(self.controlled)
+             + p.n_aps * (p.scenario.allocation == 'pf') + rec, topics.SNAPSHOT),
+            (self.pubs[topics.UES_DONE], p.n_aps, f'{p.n_aps} readers of {topics.UES_DONE}'),
+            (self.pubs[topics.THROUGHPUT], rec, topics.THROUGHPUT)]
+        out = [f'{what} ({pub.get_subscription_count()}/{n} matched)'
+               for pub, n, what in want_readers if pub.get_subscription_count() < n]
+        want_writers = [(self.subs[topics.STEP_DONE], p.n_ues + int(self.controlled)),
+                        (self.subs[topics.FEEDBACK], p.n_ues)]
+        if self.controlled:
+            want_writers.append((self.subs[topics.ASSIGNMENT], 1))
+        out += [f'{n} writers on {sub.topic_name} ({sub.get_publisher_count()} matched)'
+                for sub, n in want_writers if sub.get_publisher_count() < n]
+        out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
+                for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
+        return out
+
+    # --- reports from the graph ----------------------------------------------------------
+    def on_step_done(self, msg) -> None:
+        """A node finished its part of a step."""
+        if msg.role == msg.ROLE_UE:
+            self.barrier.arrive(msg.step, ('done', topics.ue_node(msg.entity_id)))
+        elif msg.role == msg.ROLE_CONTROLLER:
+            self.barrier.arrive(msg.step, ('done', topics.CONTROLLER_NODE))
+
+    def on_feedback(self, msg) -> None:
+        """A UE reported its update (its decision)."""
+        self.barrier.arrive(msg.step, ('feedback', topics.ue_node(msg.ue_id)), msg)
+
+    def on_assignment(self, msg) -> None:
+        """The controller decided for all UEs."""
+        self.barrier.arrive(msg.step, ('assignment', topics.CONTROLLER_NODE), msg)
+
+    def on_ap_state(self, msg) -> None:
+        """An AP allocated the step."""
+        self.barrier.arrive(msg.step, ('ap_state', topics.ap_node(msg.ap_id)), msg)
+
+    # --- the lockstep loop -----------------------------------------------------------------
+    def tick(self) -> None:
+        """Advance the phase machine (runs after every spin)."""
+        super().tick()
+        if self.phase == 'start':
+            self._start()
+        elif self.phase in ('ues', 'aps'):
+            if self.barrier.expired():
+                lost = self.barrier.declare_missing_lost()
+                self.get_logger().error(f'step {self.barrier.step}: no report from '
+                                        f'{", ".join(lost)} for {self.barrier.timeout_s:g} s; '
+                                        'declared lost, going on without them')
+            if self.barrier.complete:
+                (self._close_ue_phase if self.phase == 'ues' else self._serve)()
+        elif self.phase == 'finishing' and time.monotonic() >= self._finish_at:
+            self.phase = 'done'
+            self.exit_code = 0
+
+    def _start(self) -> None:
+        missing = self.unmatched()
+        if not missing:
+            self._wall['first_step'] = time.monotonic()
+            self._begin_step()
+            return
+        if time.monotonic() - self._created > self.start_timeout_s:
+            raise HlwnetError(f'the graph did not come up within {self.start_timeout_s:g} s; '
+                              f'missing: {"; ".join(missing[:10])}'
+                              + (f' (+{len(missing) - 10} more)' if len(missing) > 10 else ''))
+
+    def _begin_step(self) -> None:
+        """Publish the step's clock, snapshot and channel states; open the UE phase."""
+        runner = self.runner
+        n = runner.world.step
+        state = runner.world.state()
+        hosts = runner.association.hosts.copy()
+        now = self.stamp_of(n)
+        self.clock_pub.publish(self._clock_type(clock=now))
+        self.pubs[topics.SNAPSHOT].publish(snapshot_msg(self._types[topics.SNAPSHOT], state,
+                                                        hosts, now))
+        for k, pub in enumerate(self.channel_pubs):
+            pub.publish(channel_state_msg(self._channel_type, state, k, hosts[k], now))
+        keys = [('done', topics.ue_node(k)) for k in range(self.params.n_ues)]
+        due = runner.scheduler.due(n)
+        if self.controlled:
+            keys.append(('done', topics.CONTROLLER_NODE))
+            if len(due):
+                keys.append(('assignment', topics.CONTROLLER_NODE))
+        keys += [('feedback', topics.ue_node(k)) for k in due]
+        self.barrier.open(n, keys)
+        self.phase = 'ues'
+
+    def _close_ue_phase(self) -> None:
+        n = self.barrier.step
+        self._decisions = self._collect_decisions()
+        done = self._types[topics.UES_DONE]
+        self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
+                                                role=done.ROLE_SIMULATOR))
+        self.barrier.open(n, [('ap_state', topics.ap_node(a))
+                              for a in range(self.params.n_aps)])
+        self.phase = 'aps'
+
+    def _collect_decisions(self) -> list:
+        if self.controlled:
+            out = []
+            for msg in self.barrier.payloads('assignment').values():
+                ues = np.arange(self.params.n_ues)
+                out.append(GraphDecision(ues, np.asarray(msg.hosts, dtype=np.int64), None,
+                                         float(msg.decision_runtime_s), int(msg.effect_step)))
+            return out
+        feedback = sorted(self.barrier.payloads('feedback').values(), key=lambda m: m.ue_id)
+        return [GraphDecision(np.array([m.ue_id]), np.array([m.host_ap], dtype=np.int64),
+                              np.array([m.next_interval_s]), float(m.decision_runtime_s),
+                              int(m.effect_step)) for m in feedback]
+
+    def _serve(self) -> None:
+        """Land, serve and advance; publish the step's throughput."""
+        runner = self.runner
+        states = {int(m.ap_id): m for m in self.barrier.payloads('ap_state').values()}
+        hosts, shares = ap_view(states, self.params.n_ues)
+        n = runner.step_with(self._decisions, hosts, shares)
+        thr = runner.last_throughput
+        self.pubs[topics.THROUGHPUT].publish(self._types[topics.THROUGHPUT](
+            stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=thr,
+            association=runner.last_hosts, network_throughput_mbps=float(thr.sum())))
+        if runner.done:
+            self._finish()
+        else:
+            self._begin_step()
+
+    def _finish(self) -> None:
+        self._wall['last_step'] = time.monotonic()
+        report = self.report()
+        self.get_logger().info(
+            f'served {report["steps_served"]} steps in {report["lockstep_wall_s"]:.2f} s; '
+            f'throughput {report["throughput_mbps"]:.2f} Mbps; lost: '
+            f'{", ".join(report["lost"]) or "none"}; association mismatches '
+            f'{report["association_mismatches"]}')
+        if self.output_dir:
+            os.makedirs(self.output_dir, exist_ok=True)
+            with open(os.path.join(self.output_dir, REPORT_FILE), 'w', encoding='utf-8') as fh:
+                json.dump(report, fh, indent=2)
+        self.phase = 'finishing'
+        self._finish_at = time.monotonic() + self.linger_s
+
+    def report(self) -> dict:
+        """What the simulator saw of the run (room_sim.json)."""
+        runner = self.runner
+        result = runner.metrics.result(self.cfg.seed)
+        wall = (self._wall['last_step'] or time.monotonic()) - (self._wall['first_step'] or 0)
+        return {
+            'steps_served': runner.steps_served, 'n_steps': runner.n_steps,
+            'lockstep_wall_s': wall,
+            'steps_per_s': runner.steps_served / wall if wall > 0 else None,
+            'lost': dict(self.barrier.lost),
+            'association_mismatches': runner.association_mismatches,
+            'effect_mismatches': runner.effect_mismatches,
+            'schedule_mismatches': runner.schedule_mismatches,
+            'stray_reports': self.barrier.stray,
+            'throughput_mbps': result.throughput_mbps,
+            'handovers': {'hho': result.hho, 'vho': result.vho},
+        }
+
+
+main = main_for(RoomSim, 'room_sim')
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())

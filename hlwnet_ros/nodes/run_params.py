@@ -1,0 +1,192 @@
+"""The run's shared parameters, declared the same way on every node.
+
+The orchestrator (or ``ros2 launch``) writes them once into a params file under ``/**``; each
+node declares them with :func:`declare_run_params` and gets a validated :class:`RunParams`.
+Names follow ``hlwnet run``'s flags (``n_ues`` for ``--ues``, ``speed_mps`` for ``--speed``,
+...). ``scenario_set`` and ``policy_options`` hold ``KEY=VALUE`` items separated by ``;``.
+
+Only :meth:`RunParams.run_config` imports the policy's module (it validates the policy the
+way ``hlwnet simulate`` does); UE agents and APs stay free of numba by never calling it.
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from hlwnet_ros.engine.run_config import CONDITION_INFO, MAX_DURATION_S, MAX_SPEED_MPS, \
+    MAX_UES, RUNTIME_LAG
+from hlwnet_ros.engine.scheduler import round_steps
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.scenario import Scenario, load_scenario
+
+#: Default of ``hlwnet run --ues`` (``hlwnet simulate`` defaults to 50).
+DEFAULT_UES = 20
+#: Seconds a lockstep phase may wait for a node before the node is declared lost.
+DEFAULT_STEP_TIMEOUT_S = 30.0
+#: Seconds a node waits for a service reply before it gives the call up.
+DEFAULT_SERVICE_TIMEOUT_S = 10.0
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """What every node knows about the run (the ``hlwnet run`` flags)."""
+
+    scenario: Scenario
+    policy: str
+    interval_s: Optional[float]
+    n_ues: int
+    speed_mps: float
+    mobility: str
+    duration_s: float
+    seed: int
+    condition_info: str
+    runtime_lag: str
+    policy_options: dict = field(default_factory=dict)
+    step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S
+    service_timeout_s: float = DEFAULT_SERVICE_TIMEOUT_S
+    expect_recorder: bool = True
+
+    @property
+    def n_aps(self) -> int:
+        """Number of APs of the scenario."""
+        return self.scenario.n_aps
+
+    @property
+    def step_s(self) -> float:
+        """Simulation step, seconds."""
+        return self.scenario.step_s
+
+    @property
+    def n_steps(self) -> int:
+        """Steps of the run (as :attr:`RunConfig.n_steps`)."""
+        return int(round_steps(self.duration_s, self.step_s))
+
+    @property
+    def interval_steps(self) -> Optional[int]:
+        """The network-centric interval in steps (as :attr:`RunConfig.interval_steps`)."""
+        if self.interval_s is None:
+            return None
+        return max(1, int(round_steps(self.interval_s, self.step_s)))
+
+    def run_config(self):
+        """The validated :class:`~hlwnet_ros.engine.run_config.RunConfig` (imports the policy)."""
+        from hlwnet_ros.engine.run_config import RunConfig
+        return RunConfig(policy=self.policy, interval_s=self.interval_s, ues=self.n_ues,
+                         speed_mps=self.speed_mps, mobility=self.mobility,
+                         duration_s=self.duration_s, seed=self.seed, trials=1,
+                         condition_info=self.condition_info, runtime_lag=self.runtime_lag,
+                         scenario=self.scenario, policy_options=dict(self.policy_options))
+
+
+def parse_items(text: str, what: str) -> list:
+    """``'a=1; b=2'`` -> ``['a=1', 'b=2']`` (ConfigError for an item without ``=``)."""
+    items = [item.strip() for item in text.split(';') if item.strip()]
+    for item in items:
+        if '=' not in item:
+            raise ConfigError(f'parameter {what}: expected KEY=VALUE items separated by ";", '
+                              f'got {item!r}')
+    return items
+
+
+def join_items(items) -> str:
+    """Inverse of :func:`parse_items`."""
+    return '; '.join(items or ())
+
+
+def _choice(options):
+    return lambda v: None if v in options else f'must be one of {", ".join(options)}'
+
+
+def _in_range(lo, hi, lo_open=False):
+    def check(v):
+        if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
+            return f'must be in {"(" if lo_open else "["}{lo:g}, {hi:g}]'
+        return None
+    return check
+
+
+def _positive(v):
+    return None if math.isfinite(v) and v > 0 else 'must be > 0'
+
+
+def _policy_name(v):
+    from hlwnet_ros.policies.registry import POLICIES
+    return None if v in POLICIES else f'must be one of {", ".join(sorted(POLICIES))}'
+
+
+#: (name, default, description, validator) of every shared parameter.
+PARAMETERS = (
+    ('scenario', 'ji2024', 'scenario preset or YAML file', None),
+    ('scenario_set', '', 'scenario overrides FIELD=VALUE; FIELD=VALUE', None),
+    ('policy', 'ms-atcnn', 'load-balancing policy (hlwnet policies)', _policy_name),
+    ('interval_s', 0.0, 'network-centric update interval, s (0 = user-centric policy)',
+     _in_range(0.0, MAX_DURATION_S)),
+    ('n_ues', DEFAULT_UES, f'number of UEs, 1..{MAX_UES}', _in_range(1, MAX_UES)),
+    ('speed_mps', 1.0, f'average UE speed in (0, {MAX_SPEED_MPS:g}] m/s',
+     _in_range(0.0, MAX_SPEED_MPS, lo_open=True)),
+    ('mobility', 'rwp', 'mobility model: rwp, gauss-markov, random-walk', None),
+    ('duration_s', 10.0, 'simulated time, s', _in_range(0.0, MAX_DURATION_S, lo_open=True)),
+    ('seed', 0, 'trial seed', _in_range(0, 2 ** 62)),
+    ('condition_info', 'oracle', 'oracle | last-reported', _choice(CONDITION_INFO)),
+    ('runtime_lag', 'ideal', 'ideal | measured | ji2024', _choice(RUNTIME_LAG)),
+    ('policy_options', '', 'policy options KEY=VALUE; KEY=VALUE', None),
+    ('step_timeout_s', DEFAULT_STEP_TIMEOUT_S,
+     'seconds a lockstep phase waits for a node before declaring it lost', _positive),
+    ('service_timeout_s', DEFAULT_SERVICE_TIMEOUT_S,
+     'seconds a service call may take before it is given up', _positive),
+    ('expect_recorder', True, 'wait for metrics_recorder before the first step', None),
+)
+
+
+def declare_run_params(node) -> RunParams:
+    """Declare the shared parameters on ``node`` and return them validated.
+
+    Raises:
+        ConfigError: a parameter has the wrong type or is out of range (the message names
+            the node and the parameter), or the scenario / policy options are malformed.
+    """
+    values = {name: node.declare_parameter(name, default, description, check).value
+              for name, default, description, check in PARAMETERS}
+    from hlwnet_ros.cli.simulate import parse_options
+    scenario = load_scenario(values['scenario'],
+                             parse_items(values['scenario_set'], 'scenario_set'))
+    options = parse_options(parse_items(values['policy_options'], 'policy_options'))
+    return RunParams(
+        scenario=scenario, policy=values['policy'],
+        interval_s=values['interval_s'] or None, n_ues=values['n_ues'],
+        speed_mps=values['speed_mps'], mobility=values['mobility'],
+        duration_s=values['duration_s'], seed=values['seed'],
+        condition_info=values['condition_info'], runtime_lag=values['runtime_lag'],
+        policy_options=options, step_timeout_s=values['step_timeout_s'],
+        service_timeout_s=values['service_timeout_s'],
+        expect_recorder=values['expect_recorder'])
+
+
+def params_from_config(cfg, **extra) -> dict:
+    """The shared parameters of a :class:`RunConfig`, as a ``{name: value}`` mapping.
+
+    ``extra`` adds or replaces entries (``step_timeout_s``, ``expect_recorder``, ...). The
+    scenario is passed as its preset name plus overrides of every field that differs.
+    """
+    from hlwnet_ros.scenario import PRESETS
+    base = PRESETS.get(cfg.scenario.name, PRESETS['ji2024'])
+    changed = [f'{k}={_yaml_scalar(v)}' for k, v in cfg.scenario.to_dict().items()
+               if getattr(base, k) != v]
+    options = [f'{k}={_yaml_scalar(v)}' for k, v in sorted(cfg.policy_options.items())]
+    out = {'scenario': base.name, 'scenario_set': join_items(changed), 'policy': cfg.policy,
+           'interval_s': float(cfg.interval_s or 0.0), 'n_ues': cfg.ues,
+           'speed_mps': float(cfg.speed_mps), 'mobility': cfg.mobility,
+           'duration_s': float(cfg.duration_s), 'seed': cfg.seed,
+           'condition_info': cfg.condition_info, 'runtime_lag': cfg.runtime_lag,
+           'policy_options': join_items(options)}
+    out.update(extra)
+    return out
+
+
+def _yaml_scalar(value) -> str:
+    """``value`` as text that ``yaml.safe_load`` reads back as the same value."""
+    if isinstance(value, float) and not isinstance(value, bool):
+        text = repr(value)
+        # YAML 1.1 reads 1e-21 as a string: it wants a dot in the mantissa.
+        return text.replace('e', '.0e') if 'e' in text and '.' not in text else text
+    return str(value)

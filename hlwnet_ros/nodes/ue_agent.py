@@ -1,0 +1,342 @@
+"""``ue_agent``: one UE (parameters ``ue_id``, ``policy``): its decisions and handovers.
+
+Per step ``n`` (lockstep, :mod:`.room_sim` waits for every agent):
+
+1. wait for its inputs: ``/ue_<k>/channel_state`` of step ``n``; if the UE is due and its
+   policy needs the network, the snapshot (``oracle``) or the others' last feedback
+   (``last-reported``); with a controller-run policy, the host assignment;
+2. if due (the same schedule as the engine's :class:`~hlwnet_ros.engine.scheduler.
+   Scheduler`), decide: its :mod:`decider <.deciders>` (ATCNN in numpy, MS-ATCNN asking
+   the new host AP's MSNN), or the controller's host; publish ``UeFeedback`` with the host,
+   the next interval and the effect step (``n`` + runtime lag);
+3. land the decisions whose effect step is ``n``, oldest first: a changed host is a
+   handover (:mod:`.handover`: admit at the target, release at the old AP); at step 0 the
+   UE associates (with its landed host, else the simulator's SSS host);
+4. publish ``StepDone``.
+
+Run: ``ros2 run hlwnet_ros ue_agent --ros-args -r __node:=ue_7 -p ue_id:=7 --params-file
+run.yaml``.
+"""
+
+import time
+
+import numpy as np
+
+from hlwnet_ros.engine.scheduler import lag_steps, round_steps
+from hlwnet_ros.middleware import Node
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.calls import ServiceCalls
+from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
+from hlwnet_ros.nodes.conversions import (NetworkState, channel_row, decode, feedback_row,
+                                          observation, raw_step, snapshot_state,
+                                          state_observation)
+from hlwnet_ros.nodes.deciders import make_decider, uses_controller
+from hlwnet_ros.nodes.handover import HandoverSignalling
+from hlwnet_ros.nodes.process import main_for
+from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.physics.capacity import capacity_mbps
+
+
+class UeAgent(GraphNodeMixin, Node):
+    """The decisions and handover signalling of one UE."""
+
+    def __init__(self, argv=None):
+        super().__init__('ue_agent', argv=argv)
+        params = declare_run_params(self)
+        self.init_graph_node(params)
+        self.ue = check_id('ue_id', self.declare_parameter(
+            'ue_id', -1, 'index of this UE (0-based)').value, params.n_ues, 'UE index')
+        self.controlled = uses_controller(params.policy)
+        self.decider = None if self.controlled else make_decider(params)
+        self.schedule = 'network' if self.controlled else self.decider.schedule
+        if self.schedule == 'network' and params.interval_steps is None:
+            from hlwnet_ros.errors import ConfigError
+            raise ConfigError(f'parameter interval_s: policy {params.policy!r} is '
+                              'network-centric and needs an update interval > 0 s')
+        self.needs_network = not self.controlled and self.decider.needs_network
+        self.last_reported = params.condition_info == 'last-reported' and self.needs_network
+        self.step = 0
+        """The step this agent works on next."""
+        self.host = -1
+        """Host AP as signalled to the APs (-1 before the initial association)."""
+        self.next_due = 0
+        self._pending = []
+        self._submitted = 0
+        self._inputs = {}
+        self._busy = False
+        self._ready = False
+        self._started = 0.0
+        self._heard_at = 0.0
+        self._reports = {}
+        self._others_due = np.zeros(params.n_ues, dtype=np.int64)
+        self._make_endpoints()
+        self.calls = ServiceCalls(self, params.service_timeout_s)
+        self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue)
+        self.get_logger().info(f'UE {self.ue}: policy {params.policy} '
+                               f'({"lb_controller" if self.controlled else "own decisions"})')
+
+    def _make_endpoints(self) -> None:
+        qos = topics.QOS
+        self._feedback_type = self.msg_type(topics.TYPES[topics.FEEDBACK])
+        self._done_type = self.msg_type(topics.TYPES[topics.STEP_DONE])
+        self.feedback_pub = self.create_publisher(self._feedback_type, topics.FEEDBACK,
+                                                  qos[topics.FEEDBACK])
+        self.event_pub = self.create_publisher(topics.TYPES[topics.HANDOVER_EVENTS],
+                                               topics.HANDOVER_EVENTS,
+                                               qos[topics.HANDOVER_EVENTS])
+        self.done_pub = self.create_publisher(self._done_type, topics.STEP_DONE,
+                                              qos[topics.STEP_DONE])
+        n_ues, n_aps = self.params.n_ues, self.params.n_aps
+        from hlwnet_ros.middleware.validation import message_validator
+        self.create_subscription(topics.CHANNEL_STATE_TYPE, topics.channel_state(self.ue),
+                                 self.on_channel_state, topics.CHANNEL_STATE_QOS,
+                                 validate=message_validator(n_ues=n_ues, n_aps=n_aps))
+        if self.needs_network:
+            self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
+            self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot,
+                                     qos[topics.SNAPSHOT], raw=True)
+        if self.controlled:
+            self.create_subscription(topics.TYPES[topics.ASSIGNMENT], topics.ASSIGNMENT,
+                                     self.on_assignment, qos[topics.ASSIGNMENT],
+                                     validate=message_validator(n_ues=n_ues, n_aps=n_aps))
+        if self.last_reported:
+            self.create_subscription(self._feedback_type, topics.FEEDBACK, self.on_feedback,
+                                     qos[topics.FEEDBACK],
+                                     validate=message_validator(n_ues=n_ues, n_aps=n_aps))
+        self.subscribe_topology()
+
+    # --- inputs -----------------------------------------------------------------------
+    def on_channel_state(self, msg) -> None:
+        """This UE's channel state: the step's trigger."""
+        if msg.step == self.step and msg.ue_id == self.ue and 'channel' not in self._inputs:
+            self._inputs['channel'] = msg
+            self._heard_at = time.monotonic()
+            self._try_start()
+
+    def on_snapshot(self, data) -> None:
+        """Keep the raw snapshot of the current step (decoded only if a decision needs it)."""
+        if raw_step(data) == self.step:
+            # keep every candidate: a malformed one is dropped when decoded
+            self._inputs.setdefault('snapshot', []).append(data)
+            self._try_start()
+
+    def on_assignment(self, msg) -> None:
+        """The controller's hosts for the current step."""
+        if msg.step == self.step:
+            self._inputs['assignment'] = msg
+            self._try_start()
+
+    def on_feedback(self, msg) -> None:
+        """Another UE's report (``last-reported``): its row and when it reports next."""
+        j = int(msg.ue_id)
+        if j != self.ue:
+            self._reports[j] = feedback_row(msg)
+            self._others_due[j] = int(msg.step) + self._interval_steps(msg.next_interval_s)
+            self._try_start()
+
+    # --- the step -----------------------------------------------------------------------
+    def due(self, step: int) -> bool:
+        """Whether this UE decides at ``step`` (the engine's schedule)."""
+        if self.schedule == 'network':
+            return step % self.params.interval_steps == 0
+        return step >= self.next_due
+
+    def _interval_steps(self, interval_s) -> int:
+        if self.schedule == 'network':
+            return self.params.interval_steps
+        return int(max(1, round_steps(interval_s, self.params.step_s)))
+
+    def _inputs_complete(self) -> bool:
+        if 'channel' not in self._inputs:
+            return False
+        if not self.due(self.step):
+            return True
+        if self.controlled:
+            return 'assignment' in self._inputs
+        if self.needs_network and self._state(self.step) is None:
+            return False
+        if self.last_reported:
+            others = np.delete(self._others_due, self.ue)
+            if np.all(others >= self.step):
+                return True
+            if time.monotonic() - self._heard_at < self.params.service_timeout_s:
+                return False
+            late = [int(j) for j in np.flatnonzero(self._others_due < self.step) if j != self.ue]
+            self.get_logger().warn(f'step {self.step}: no report from UEs {late}; deciding on '
+                                   'their older reports', throttle_duration_sec=5.0)
+        return True
+
+    def _try_start(self) -> None:
+        if self._busy or self.step >= self.params.n_steps or not self._inputs_complete():
+            return
+        if not self._ready:
+            self._wait_until_heard()
+        self._busy = True
+        self._started = time.perf_counter()
+        if self.due(self.step):
+            self._decide(self.step)
+        else:
+            self._land(self.step)
+
+    def _wait_until_heard(self) -> None:
+        """Before the first step: our writers reach the simulator (and the recorder)."""
+        extra = int(self.params.expect_recorder)
+        want = [(self.done_pub, 1 + extra), (self.feedback_pub, 1 + extra),
+                (self.event_pub, extra)]
+        if self.last_reported:
+            want[1] = (self.feedback_pub, 1 + extra + self.params.n_ues - 1)
+        deadline = time.monotonic() + self.params.step_timeout_s
+        while time.monotonic() < deadline and any(
+                pub.get_subscription_count() < n for pub, n in want):
+            time.sleep(0.002)
+        self._ready = True
+
+    def _decide(self, n: int) -> None:
+        if self.controlled:
+            msg = self._inputs['assignment']
+            self._decided(n, int(msg.hosts[self.ue]), self.params.interval_s,
+                          float(msg.decision_runtime_s), int(msg.effect_step))
+            return
+        obs = self._observation(n)
+        t0 = time.perf_counter()
+        host, interval = self.decider.decide(obs, self.ue)
+        if interval is not None:
+            self._decided(n, host, interval, time.perf_counter() - t0)
+            return
+        # MS-ATCNN: the new host's MSNN gives the interval
+        sinr, theta, speed = self.decider.msnn_inputs(obs, self.ue, host)
+        srv = self.srv_type(topics.INTERVAL_TYPE)
+        request = srv.Request(stamp=self.stamp_of(n), step=n, ue_id=self.ue, sinr_db=sinr,
+                              theta_rad=theta, speed_mps=speed)
+
+        def answered(response):
+            if response is None or not response.valid:
+                self.get_logger().error(f'AP {host} gave no update interval at step {n}; '
+                                        'deciding again at the next step')
+                interval_s = self.params.step_s
+            else:
+                interval_s = float(response.interval_s)
+            self._decided(n, host, interval_s, time.perf_counter() - t0)
+        self.calls.call(srv, topics.interval_service(host), request, answered)
+
+    def _observation(self, n: int):
+        channel = self._inputs['channel']
+        if not self.needs_network:
+            return self._own_row_observation(n, channel)
+        state = self._state(n)
+        if not self.last_reported:
+            return state_observation(state)
+        rows = []
+        for j in range(self.params.n_ues):
+            if j == self.ue or self._others_due[j] == n or j not in self._reports:
+                rows.append(_state_row(state, j))
+            else:
+                rows.append(self._reports[j])
+        return observation(n, state.time_s, rows, state.association,
+                           lambda s: capacity_mbps(s, self.params.scenario))
+
+    def _own_row_observation(self, n, channel):
+        """Only this UE's row is known (policies that need no more read no more)."""
+        rows = [channel_row(channel) if j == self.ue else _zero_row(self.params.n_aps)
+                for j in range(self.params.n_ues)]
+        hosts = np.full(self.params.n_ues, -1)
+        hosts[self.ue] = channel.host_ap
+        return observation(n, n * self.params.step_s, rows, hosts,
+                           lambda s: capacity_mbps(s, self.params.scenario))
+
+    def _state(self, n: int):
+        """The network of step ``n`` from the first well-formed snapshot received (or None)."""
+        if 'state' not in self._inputs:
+            candidates = self._inputs.get('snapshot', [])
+            while candidates:
+                msg = decode(self._snapshot_type, candidates.pop(0), self.get_logger(),
+                             n_ues=self.params.n_ues, n_aps=self.params.n_aps)
+                if msg is not None and msg.step == n:
+                    self._inputs['state'] = snapshot_state(msg)
+                    break
+        return self._inputs.get('state')
+
+    def _decided(self, n, host, interval_s, runtime_s, effect=None) -> None:
+        """Book the decision, report it, then land what is due."""
+        if effect is None:
+            effect = n + lag_steps(self._delay_s(runtime_s), self.params.step_s)
+        self.next_due = n + self._interval_steps(interval_s)
+        self._pending.append((effect, self._submitted, host))
+        self._submitted += 1
+        self._pending.sort()
+        ch = self._inputs['channel']
+        self.feedback_pub.publish(self._feedback_type(
+            stamp=self.stamp_of(n), step=n, ue_id=self.ue, n_aps=ch.n_aps, sinr_db=ch.sinr_db,
+            rate_mbps=ch.rate_mbps, x_m=ch.x_m, y_m=ch.y_m, vx_mps=ch.vx_mps,
+            vy_mps=ch.vy_mps, previous_host_ap=ch.host_ap, host_ap=host,
+            next_interval_s=float(interval_s), decision_runtime_s=float(runtime_s),
+            effect_step=effect))
+        self._land(n)
+
+    def _delay_s(self, runtime_s: float) -> float:
+        lag = self.params.runtime_lag
+        if lag == 'ideal':
+            return 0.0
+        if lag == 'measured':
+            return runtime_s
+        return self.decider.ji2024_runtime_s(self.params.n_ues)
+
+    def _land(self, n: int) -> None:
+        landed = [host for effect, _, host in self._pending if effect <= n]
+        self._pending = [p for p in self._pending if p[0] > n]
+        channel = self._inputs['channel']
+        if self.host < 0:  # step 0: associate with the final landed host, else SSS's
+            landed = [landed[-1] if landed else int(channel.host_ap)]
+        elif channel.host_ap != self.host:
+            self.get_logger().warn(f'step {n}: the simulator has host {channel.host_ap}, '
+                                   f'the APs {self.host}', throttle_duration_sec=5.0)
+        self._signal(n, [h for h in landed], channel)
+
+    def _signal(self, n, targets, channel) -> None:
+        """Hand over to each target in turn (an unchanged host needs no signalling)."""
+        while targets and targets[0] == self.host:
+            targets.pop(0)
+        if not targets:
+            self._finish_step(n)
+            return
+        target = targets.pop(0)
+
+        def finished(moved):
+            if moved:
+                self.host = target
+            self._signal(n, targets, channel)
+        sinr = float(np.asarray(channel.sinr_db)[target])
+        self.signalling.start(n, self.host, target, float(channel.rate_mbps), sinr, finished)
+
+    def _finish_step(self, n: int) -> None:
+        self.done_pub.publish(self._done_type(
+            stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE, entity_id=self.ue,
+            compute_s=time.perf_counter() - self._started))
+        self.step = n + 1
+        self._inputs = {}
+        self._busy = False
+
+    def tick(self) -> None:
+        """Drive service readiness waits and timeouts, and late reports."""
+        super().tick()
+        self.calls.poll()
+        if not self._busy and 'channel' in self._inputs:
+            self._try_start()
+
+
+def _state_row(state: NetworkState, j: int):
+    from hlwnet_ros.nodes.conversions import UeRow
+    return UeRow(state.sinr_db[j], float(state.rates_mbps[j]), tuple(state.positions[j]),
+                 tuple(state.velocities[j]))
+
+
+def _zero_row(n_aps: int):
+    from hlwnet_ros.nodes.conversions import UeRow
+    return UeRow(np.zeros(n_aps), 1.0, (0.0, 0.0), (0.0, 0.0))
+
+
+main = main_for(UeAgent, 'ue_agent')
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""``hlwnet bench``: the row format, the JSON list and bad targets or paths (exit code 2)."""
+
+import json
+
+import pytest
+
+from hlwnet_ros.bench import timing
+from hlwnet_ros.cli import main as cli_main
+
+ROW_KEYS = {'name', 'ues', 'median_us', 'min_us', 'max_us'}
+
+
+def test_measure_times_every_call_after_the_warmup():
+    calls = []
+    out = timing.measure(lambda: calls.append(1), repeats=7, warmup=2)
+    assert len(calls) == 9 and out['repeats'] == 7
+    assert 0.0 <= out['min_us'] <= out['median_us'] <= out['max_us']
+
+
+def test_row_carries_name_ues_timing_and_extras():
+    r = timing.row('x', 5, {'median_us': 2.0, 'min_us': 1.0, 'max_us': 3.0}, note='n')
+    assert r == {'name': 'x', 'ues': 5, 'median_us': 2.0, 'min_us': 1.0, 'max_us': 3.0,
+                 'note': 'n'}
+
+
+def test_sss_bench_writes_a_json_list_of_rows(tmp_path, capsys):
+    out = tmp_path / 'bench.json'
+    assert cli_main.main(['bench', 'sss', '--quick', '--json', str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert isinstance(rows, list)
+    assert {(r['name'], r['ues']) for r in rows} == \
+        {(name, n) for name in ('sss', 'sss-ttt') for n in (10, 20, 50, 100)}
+    for r in rows:
+        assert ROW_KEYS <= set(r)
+        assert 0.0 < r['min_us'] <= r['median_us'] <= r['max_us']
+    assert 'median_us' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['bench', 'nothing'], "unknown bench target 'nothing'"),
+    (['bench', 'sss', '--json', '/no/such/folder/b.json'], '--json'),
+])
+def test_bad_bench_arguments_exit_2(argv, needle, capsys):
+    assert cli_main.main(argv) == 2
+    assert needle in capsys.readouterr().err

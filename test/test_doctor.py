@@ -1,0 +1,141 @@
+"""``hlwnet doctor``, backend selection and the discovery configuration it reports."""
+
+import argparse
+
+import pytest
+
+from hlwnet_ros.cli import doctor
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.middleware import backend, discovery_config as dc
+from hlwnet_ros.middleware.testing import isolate
+
+
+def run_doctor(*argv):
+    """Parse ``hlwnet doctor ARGV`` with the module's own parser and run it."""
+    parser = argparse.ArgumentParser(prog='hlwnet')
+    doctor.add_parser(parser.add_subparsers())
+    args = parser.parse_args(['doctor', *argv])
+    return args.func(args)
+
+
+@pytest.fixture
+def domain(monkeypatch, request):
+    """This test's own domain, Cyclone DDS backend."""
+    monkeypatch.setenv(backend.ENV, 'cyclonedds')
+    yield isolate(monkeypatch, request.node.name)
+    from hlwnet_ros.middleware import cyclone_backend
+    cyclone_backend.shutdown()
+
+
+def test_doctor_reports_configuration_and_round_trip(domain, capsys, monkeypatch, repo_root):
+    """Backend and why, domain, discovery XML, limit, and a working round trip: exit 0."""
+    monkeypatch.chdir(repo_root)
+    assert run_doctor('--timeout', '20') == 0
+    out = capsys.readouterr().out
+    assert 'middleware backend : cyclonedds (HLWNET_MIDDLEWARE=cyclonedds)' in out
+    assert f'ROS_DOMAIN_ID      : {domain}' in out
+    assert 'loopback only' in out and 'participant limit  : 150' in out
+    assert '<NetworkInterface address="127.0.0.1"/>' in out
+    assert '<AllowMulticast>false</AllowMulticast>' in out
+    assert 'round trip         : OK' in out
+
+
+def test_doctor_fails_clearly_when_the_echo_process_dies(domain, capsys, monkeypatch):
+    """If the second process cannot run, doctor says so and exits 1."""
+    monkeypatch.setattr(doctor, 'ECHO_MODULE', 'hlwnet_ros.no_such_module')
+    assert run_doctor('--timeout', '10') == 1
+    captured = capsys.readouterr()
+    assert 'round trip         : FAILED - the echo process exited with code 1' in captured.out
+    assert 'No module named' in captured.out
+    assert 'ROS_DOMAIN_ID' in captured.err
+
+
+def test_doctor_without_echo_and_with_a_user_uri(monkeypatch, capsys):
+    """--no-echo only prints; a user's CYCLONEDDS_URI is shown, not replaced."""
+    monkeypatch.setenv(backend.ENV, 'cyclonedds')
+    monkeypatch.setenv('CYCLONEDDS_URI', 'file:///etc/cyclone.xml')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '12')
+    assert run_doctor('--no-echo') == 0
+    out = capsys.readouterr().out
+    assert 'CYCLONEDDS_URI set by the user' in out and 'file:///etc/cyclone.xml' in out
+    assert 'not set (Cyclone default 99)' in out
+
+
+def test_doctor_rejects_a_bad_timeout():
+    """A non-positive --timeout is a configuration error."""
+    with pytest.raises(ConfigError, match='--timeout'):
+        run_doctor('--timeout', '0')
+
+
+@pytest.mark.parametrize('value, reason', [
+    ('', 'auto and rclpy is not importable'), ('auto', 'auto and rclpy is not importable'),
+    ('cyclonedds', 'HLWNET_MIDDLEWARE=cyclonedds'), ('CycloneDDS', 'HLWNET_MIDDLEWARE=cyclone'),
+])
+def test_backend_selection(monkeypatch, value, reason):
+    """HLWNET_MIDDLEWARE picks; auto takes rclpy only when it is importable."""
+    monkeypatch.setattr(backend, 'rclpy_available', lambda: False)
+    name, why = backend.select({backend.ENV: value})
+    assert name == 'cyclonedds' and reason in why
+
+
+def test_backend_selection_errors(monkeypatch):
+    """Unknown values and an unavailable rclpy are configuration errors."""
+    monkeypatch.setattr(backend, 'rclpy_available', lambda: False)
+    with pytest.raises(ConfigError, match='auto, rclpy, cyclonedds'):
+        backend.select({backend.ENV: 'zenoh'})
+    with pytest.raises(ConfigError, match='rclpy is not importable'):
+        backend.select({backend.ENV: 'rclpy'})
+    monkeypatch.setattr(backend, 'rclpy_available', lambda: True)
+    assert backend.select({}) == ('rclpy', 'HLWNET_MIDDLEWARE=auto and rclpy is importable')
+
+
+def test_discovery_precedence():
+    """User URI untouched; HLWNET_DDS_PEERS is explicit multi-host; else loopback."""
+    env = {}
+    assert dc.apply(env) == 'loopback'
+    assert env[dc.URI_ENV] == dc.loopback_xml(0)
+    assert dc.apply(env) == 'loopback'  # our own URI is recognised as ours
+    env = {dc.PEERS_ENV: '10.0.0.2, hostb'}
+    assert dc.apply(env) == 'peers'
+    xml = env[dc.URI_ENV]
+    assert '<Peer address="10.0.0.2"/><Peer address="hostb"/>' in xml
+    assert 'NetworkInterface' not in xml and '<AllowMulticast>false' in xml
+    env = {dc.URI_ENV: '<CycloneDDS/>', dc.PEERS_ENV: 'x'}
+    assert dc.apply(env) == 'user' and env[dc.URI_ENV] == '<CycloneDDS/>'
+    with pytest.raises(ConfigError, match='names no host'):
+        dc.apply({dc.PEERS_ENV: ' , '})
+
+
+def test_participant_limit_stays_inside_the_port_range(monkeypatch, capsys):
+    """150 where the ports fit; lower on the highest domains (ports stop at 65535)."""
+    assert dc.participant_limit_for(0) == dc.participant_limit_for(231) == 150
+    assert dc.participant_limit_for(232) == 62
+    assert dc.participant_limit(dc.loopback_xml(232)) == 62
+    monkeypatch.setenv(backend.ENV, 'cyclonedds')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '232')
+    monkeypatch.delenv('CYCLONEDDS_URI', raising=False)
+    assert run_doctor('--no-echo') == 0
+    assert 'participant limit  : 62 per host and domain' in capsys.readouterr().out
+
+
+def test_loopback_xml_has_the_large_graph_settings():
+    """Limit 150 (N <= 100 UEs + 20 nodes), 5 s SPDP, 300 s prune delay, no multicast."""
+    xml = dc.loopback_xml()
+    assert dc.participant_limit(xml) == dc.MAX_PARTICIPANTS == 150
+    for part in ('<NetworkInterface address="127.0.0.1"/>', '<Peer address="127.0.0.1"/>',
+                 '<ParticipantIndex>auto</ParticipantIndex>', '<SPDPInterval>5s</SPDPInterval>',
+                 '<InitialLocatorPruneDelay>300s</InitialLocatorPruneDelay>'):
+        assert part in xml
+
+
+@pytest.mark.parametrize('text, value', [('', 0), ('7', 7), ('232', 232)])
+def test_domain_id(text, value):
+    """ROS_DOMAIN_ID is honoured (0..232)."""
+    assert dc.domain_id({'ROS_DOMAIN_ID': text}) == value
+
+
+@pytest.mark.parametrize('text', ['-1', '233', 'abc'])
+def test_bad_domain_id(text):
+    """Out-of-range or non-numeric ROS_DOMAIN_ID is a configuration error."""
+    with pytest.raises(ConfigError, match='ROS_DOMAIN_ID'):
+        dc.domain_id({'ROS_DOMAIN_ID': text})

@@ -1,0 +1,146 @@
+"""Services and clients with asynchronous calls, on every backend available here."""
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from hlwnet_ros.middleware import backend
+from hlwnet_ros.middleware.testing import available_backends, isolate
+
+ADMIT = 'hlwnet_msgs/srv/AdmitHandover'
+INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
+
+
+@pytest.fixture(params=available_backends())
+def mw(request, monkeypatch):
+    """The backend module, on this test's own domain; shut down afterwards."""
+    isolate(monkeypatch, request.node.name)
+    monkeypatch.setenv(backend.ENV, request.param)
+    module = backend.load(request.param)
+    yield module
+    module.shutdown()
+
+
+def admit_server(node, srv, full_after=None):
+    """An AP-like admit service: accepts until ``full_after`` UEs are attached."""
+    attached = []
+
+    def admit(request, response):
+        response.handover_id = request.handover_id
+        response.ue_id = request.ue_id
+        response.ap_id = 3
+        response.ap_received = node.get_clock().wall_msg()
+        if full_after is not None and len(attached) >= full_after:
+            response.accepted, response.reason = False, srv.Response.REASON_FULL
+        else:
+            attached.append(request.ue_id)
+            response.accepted = True
+            response.ap_committed = node.get_clock().wall_msg()
+        response.n_attached = len(attached)
+        return response
+    return node.create_service(srv, '/ap_3/admit_handover', admit)
+
+
+def test_async_calls_are_correlated_across_clients(mw):
+    """Two clients, 40 calls in flight: every future gets its own reply; seq per side."""
+    srv = mw.get_service_type(ADMIT)
+    ap = mw.Node('ap_3', argv=[])
+    admit_server(ap, srv, full_after=30)
+    ues = [mw.Node(f'ue_{k}', argv=[]) for k in range(2)]
+    clients = [u.create_client(srv, '/ap_3/admit_handover') for u in ues]
+    assert all(c.wait_for_service(5.0) for c in clients)
+    futures = []
+    for i in range(20):
+        for k, client in enumerate(clients):
+            ue_id = 2 * i + k
+            request = srv.Request(handover_id=(ue_id << 32) | 1, ue_id=ue_id, from_ap=-1,
+                                  to_ap=3, rate_mbps=50.0)
+            futures.append((ue_id, request, client.call_async(request)))
+    assert ap.wait_for(lambda: all(f.done() for _, _, f in futures), 10.0)
+    for ue_id, request, future in futures:
+        reply = future.result()
+        assert reply.ue_id == ue_id and reply.handover_id == request.handover_id
+    assert [r.seq for _, r, _ in futures[::2]] == list(range(1, 21))  # per-client request seq
+    replies = sorted(f.result().seq for _, _, f in futures)
+    assert replies == list(range(1, 41))  # per-server response seq
+    accepted = [f.result().accepted for _, _, f in futures]
+    assert accepted.count(True) == 30 and accepted.count(False) == 10
+    assert all(f.result().reason == srv.Response.REASON_FULL
+               for _, _, f in futures if not f.result().accepted)
+
+
+def test_failing_server_callback_sends_no_reply_and_keeps_serving(mw):
+    """An exception in the server callback is logged; the next call is answered."""
+    srv = mw.get_service_type(INTERVAL)
+    node = mw.Node('ap_0', argv=[])
+
+    def interval(request, response):
+        if request.speed_mps < 0:
+            raise ValueError('negative speed')
+        response.ue_id, response.valid = request.ue_id, True
+        response.interval_s = min(2.0, 1.0 / max(request.speed_mps, 0.5))
+        return response
+    node.create_service(srv, '/ap_0/get_update_interval', interval)
+    client = node.create_client(srv, '/ap_0/get_update_interval')
+    assert client.wait_for_service(5.0)
+    bad = client.call_async(srv.Request(ue_id=1, speed_mps=-1.0))
+    good = client.call_async(srv.Request(ue_id=2, speed_mps=2.0))
+    assert mw.spin_until_future_complete(node, good, 5.0)
+    assert good.result().interval_s == 0.5 and good.result().ue_id == 2
+    node.wait_for(lambda: bad.done(), 0.3)
+    assert not bad.done()
+    client.remove_pending_request(bad)
+
+
+def test_wait_for_service_times_out_without_a_server(mw):
+    """No server: wait_for_service returns False after the timeout."""
+    srv = mw.get_service_type(INTERVAL)
+    client = mw.Node('ue_9', argv=[]).create_client(srv, '/ap_16/get_update_interval')
+    assert client.wait_for_service(0.3) is False
+    assert not client.service_is_ready()
+
+
+SERVER = textwrap.dedent('''\
+    import sys
+    from hlwnet_ros.middleware import Node, get_service_type, run_node
+    srv = get_service_type('hlwnet_msgs/srv/ReleaseHandover')
+
+    class Ap(Node):
+        def __init__(self):
+            super().__init__('ap_5', argv=[])
+            self.create_service(srv, '/ap_5/release', self.release)
+
+        def release(self, request, response):
+            response.handover_id = request.handover_id
+            response.ue_id = request.ue_id
+            response.released = request.ap_id == 5
+            response.old_ap_released = self.get_clock().wall_msg()
+            return response
+
+    sys.exit(run_node(Ap, name='ap_5'))
+''')
+
+
+def test_service_in_a_second_process(mw, repo_root):
+    """A server in another process answers; handover id and stamps come back."""
+    srv = mw.get_service_type('hlwnet_msgs/srv/ReleaseHandover')
+    child = subprocess.Popen([sys.executable, '-c', SERVER], cwd=str(repo_root),
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        node = mw.Node('ue_1', argv=[])
+        client = node.create_client(srv, '/ap_5/release')
+        assert client.wait_for_service(20.0), 'server process not discovered'
+        stamp = node.get_clock().wall_msg()
+        future = client.call_async(srv.Request(handover_id=42, ue_id=1, ap_id=5, new_ap=2,
+                                               release_sent=stamp))
+        assert mw.spin_until_future_complete(node, future, 10.0)
+        reply = future.result()
+        assert reply.handover_id == 42 and reply.released and reply.seq == 1
+        sent = stamp.sec * 10**9 + stamp.nanosec
+        released = reply.old_ap_released.sec * 10**9 + reply.old_ap_released.nanosec
+        assert 0 <= released - sent < 10 * 10**9
+    finally:
+        child.terminate()
+        assert child.wait(10) == 0, child.stderr.read()
