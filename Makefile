@@ -48,7 +48,8 @@ test: venv $(TRAIN_DEPS)
 	HLWNET_CACHE_DIR=$(TEST_CACHE_DIR) $(PY) -m pytest $(PYTEST_ARGS) test
 
 demo: venv
-	$(VENV)/bin/hlwnet simulate --ues 20 --duration 5 --policy gt --interval 0.5 --speed 2
+	rm -rf bags/demo
+	$(VENV)/bin/hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 5 --seed 1 --out bags/demo
 
 lint: venv
 	$(PY) -m pytest -q -m linter test

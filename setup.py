@@ -32,7 +32,14 @@ BUNDLED = {
 #: ROS node executables (``ros2 run hlwnet_ros NAME``), added by the node-graph issue as
 #: 'NAME = hlwnet_ros.nodes.NAME:main' for room_sim, access_point, ue_agent,
 #: metrics_recorder and lb_controller. Empty until those modules exist.
-NODE_EXECUTABLES = []
+NODE_EXECUTABLES = [
+    'room_sim = hlwnet_ros.nodes.room_sim:main',
+    'access_point = hlwnet_ros.nodes.access_point:main',
+    'ue_agent = hlwnet_ros.nodes.ue_agent:main',
+    'lb_controller = hlwnet_ros.nodes.lb_controller:main',
+    'metrics_recorder = hlwnet_ros.nodes.metrics_recorder:main',
+    'hlwnet_compose = hlwnet_ros.graph.compose:main',
+]
 
 
 def _files(folder, patterns):

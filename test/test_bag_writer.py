@@ -245,8 +245,13 @@ def test_bad_use_raises_clear_errors(tmp_path):
     rec.close()  # idempotent
     with pytest.raises(BagError, match='closed'):
         rec.write('/clock', b'\x00\x01\x00\x00')
-    with pytest.raises(ConfigError, match='not empty'):
+    with pytest.raises(ConfigError, match='already holds a bag'):
         BagRecorder(tmp_path / 'b')
+    (tmp_path / 'run' / 'logs').mkdir(parents=True)  # other files of a run are fine
+    (tmp_path / 'run' / 'params.yaml').write_text('x: 1\n')
+    BagRecorder(tmp_path / 'run').close()
+    BagRecorder(tmp_path / 'run', overwrite=True).close()
+    assert (tmp_path / 'run' / 'params.yaml').is_file()
     with pytest.raises(ConfigError, match='compression'):
         BagRecorder(tmp_path / 'c', compression='bz2')
     with pytest.raises(ConfigError, match='folder'):
@@ -305,3 +310,39 @@ def test_sigint_leaves_a_finalised_bag(tmp_path):
     assert steps == list(range(len(steps)))
     meta = yaml.safe_load((tmp_path / 'run' / 'metadata.yaml').read_text())
     assert meta['rosbag2_bagfile_information']['message_count'] == count
+
+
+def test_bag_sink_declares_topics_and_reports(tmp_path):
+    from hlwnet_ros.bags.sink import BagSink
+    reg = registry()
+    rec = BagRecorder(tmp_path / 'sink')
+    sink = BagSink(rec, qos_of={'/hlwnet/step_done': qos.RELIABLE_KEEP_ALL}.get,
+                   types={'/clock': 'rosgraph_msgs/msg/Clock'})
+    sd = reg.message_class(P + 'StepDone')
+    clock = reg.message_class('rosgraph_msgs/msg/Clock')
+    for step in range(4):
+        sink.write('/hlwnet/step_done', sd(seq=step + 1, stamp=_stamp(reg, step), step=step),
+                   time.time_ns())
+        sink.write('/clock', clock(clock=_stamp(reg, step)).serialize(), time.time_ns())
+    with pytest.raises(BagError, match='undeclared'):
+        sink.write('/raw', b'\x00\x01\x00\x00')
+    sink.close()
+    sink.close()
+    sink.write('/clock', clock(clock=_stamp(reg, 9)).serialize())
+    assert sink.late == 1
+    assert sink.report['messages_by_topic'] == {'/clock': 4, '/hlwnet/step_done': 4}
+    assert sink.report['lost_messages'] == 0
+    with BagReader(tmp_path / 'sink') as bag:
+        topics = {t.name: t for t in bag.topics()}
+        logs = [log for _, _, log, _ in bag.raw_messages(['/hlwnet/step_done'])]
+    assert topics['/hlwnet/step_done'].qos_profiles[0]['history'] == 'keep_all'
+    assert logs == [0, 10_000_000, 20_000_000, 30_000_000]
+
+
+def test_bench_rows_have_the_bench_layout():
+    from hlwnet_ros.bags import bench
+    rows = bench.run(quick=True)
+    assert [r['name'] for r in rows] == ['bag-write', 'bag-close']
+    for r in rows:
+        assert r['ues'] == 20 and r['messages'] == 50 * 80 and r['per'] == 'message'
+        assert 0 < r['min_us'] <= r['median_us'] <= r['max_us'] and r['cpu_us'] > 0

@@ -128,3 +128,12 @@ def test_claims_and_written_files(tmp_path):
     assert back['series']['A'] == {'x': [1, 2], 'y': [10.0, 30.0], 'ci95': [1.0, 1.0]}
     assert '| A | 2 | 30.0 | 1.0 | 25.0 | 1.200 |' in paths[3].read_text()
     assert paths[2].stat().st_size > 1000
+
+
+def test_experiment_options_reach_only_the_learned_policies():
+    from hlwnet_ros.experiments.runner import ExperimentConfig
+    cfg = ExperimentConfig(trials=2, policy_options={'msnn_models': '/elsewhere'})
+    learned = cfg.run_config('ms-atcnn', policy_options={'msnn_criterion': 'ji2024'})
+    assert learned.policy_options == {'msnn_models': '/elsewhere', 'msnn_criterion': 'ji2024'}
+    assert cfg.run_config('gt', interval_s=0.5).policy_options == {}
+    assert ExperimentConfig(handover_cost=True).load_scenario().handover_interruption

@@ -29,7 +29,7 @@ CONFIGS = {
 
 
 def _config(kind, seed):
-    return RunConfig(ues=6, duration_s=1.0, seed=seed, speed_mps=5.0, **CONFIGS[kind])
+    return RunConfig(ues=6, duration_s=0.6, seed=seed, speed_mps=5.0, **CONFIGS[kind])
 
 
 @pytest.fixture(scope='module')
@@ -50,10 +50,10 @@ def test_offline_metrics_equal_the_engine(bags, kind, seed):
     result = check_bag(folder)
     assert result.equal, result.differences
     assert {'throughput_mbps', 'handovers', 'lb_executions_per_ue', 'mean_update_interval_s',
-            'lost_messages', 'messages_by_topic'} <= set(result.compared)
+            'decision_runtime_s', 'lost_messages', 'messages_by_topic'} <= set(result.compared)
     assert summary['handovers']['total'] > 0  # the comparison covers real handovers
-    assert result.offline['handover_events'] == {k: int(v) for k, v in
-                                                 summary['handovers'].items()}
+    assert result.offline['association_changes'] == {k: int(v) for k, v in
+                                                     summary['handovers'].items()}
     assert result.offline['lost_messages'] == 0
 
 
@@ -64,8 +64,18 @@ def test_recording_is_deterministic(tmp_path, bags, seed):
     keep = ('throughput_mbps', 'per_ue_throughput_mbps', 'handovers', 'messages_by_topic')
     assert {k: again[k] for k in keep} == {k: summary[k] for k in keep}
     with BagReader(folder) as a, BagReader(tmp_path / 'again') as b:
-        assert [(t, n, bytes(d)) for t, _, n, d in a.raw_messages()] == \
-            [(t, n, bytes(d)) for t, _, n, d in b.raw_messages()]
+        assert [_without_runtime(a, row) for row in a.raw_messages()] == \
+            [_without_runtime(b, row) for row in b.raw_messages()]
+
+
+def _without_runtime(bag, row):
+    """A message row with its wall-clock ``decision_runtime_s`` zeroed (not deterministic)."""
+    topic, typename, log_ns, data = row
+    if typename.endswith(('UeFeedback', 'HostAssignment')):
+        msg = bag.decode(typename, data)
+        msg.decision_runtime_s = 0.0
+        data = msg.serialize()
+    return topic, log_ns, bytes(data)
 
 
 def test_differences_name_the_key(tmp_path, bags):
@@ -105,18 +115,28 @@ def test_cli_check_exit_codes(tmp_path, bags, capsys):
     assert cli_main.main(['replay', str(folder), '--rate', '0']) == 2
 
 
-def test_a_dropped_message_is_a_lost_message(tmp_path, bags):
-    src, summary = bags[('user', 0)]
+def _copy_bag(src, dst, skip):
+    """Copy a bag message by message, leaving out those ``skip(topic, log_ns)`` picks."""
     with BagReader(src) as bag:
-        rec = BagRecorder(tmp_path / 'lossy')
+        rec = BagRecorder(dst)
         for info in bag.topics():
             rec.add_topic(info.name, info.type, offered_qos_profiles=list(info.qos_profiles))
-        dropped = 0
         for topic, _, log_ns, data in bag.raw_messages(order='file'):
-            if topic == '/ue_2/channel_state' and dropped < 3 and log_ns >= 500_000_000:
-                dropped += 1
-                continue
-            rec.write(topic, data, log_ns)
+            if not skip(topic, log_ns):
+                rec.write(topic, data, log_ns)
+    return rec
+
+
+def test_a_dropped_message_is_a_lost_message(tmp_path, bags):
+    src, summary = bags[('user', 0)]
+    dropped = []
+
+    def skip(topic, log_ns):
+        if topic == '/ue_2/channel_state' and len(dropped) < 3 and log_ns >= 500_000_000:
+            dropped.append(log_ns)
+            return True
+        return False
+    rec = _copy_bag(src, tmp_path / 'lossy', skip)
     rec.close(summary)
     assert rec.report()['lost_messages_by_topic'] == {'/ue_2/channel_state': 3}
     result = check_bag(tmp_path / 'lossy')
@@ -124,6 +144,22 @@ def test_a_dropped_message_is_a_lost_message(tmp_path, bags):
     assert result.offline['lost_messages_by_topic'] == {'/ue_2/channel_state': 3}
     assert any(line.startswith('messages_by_topic./ue_2/channel_state')
                for line in result.differences)
+
+
+def test_a_missing_step_counts_as_zero_throughput(tmp_path, bags):
+    src, summary = bags[('network', 0)]
+    rec = _copy_bag(src, tmp_path / 'gap', lambda topic, log_ns: topic == '/hlwnet/throughput'
+                    and log_ns == 300_000_000)
+    rec.close(summary)
+    result = check_bag(tmp_path / 'gap')
+    thr = result.offline['throughput_mbps']
+    with BagReader(src) as bag:
+        per_step = [float(np.sum(m.throughput_mbps)) for _, _, m in
+                    bag.messages(['/hlwnet/throughput'])]
+    assert len(per_step) == 60
+    assert thr == pytest.approx((sum(per_step) - per_step[30]) / 60)
+    assert result.offline['lost_messages_by_topic'] == {'/hlwnet/throughput': 1}
+    assert any(line.startswith('throughput_mbps') for line in result.differences)
 
 
 def test_seq_tracker_counts_gaps_per_publisher():
@@ -147,7 +183,7 @@ def test_seq_tracker_counts_gaps_per_publisher():
     t.observe_seq('/x', (), 2)
     t.observe_seq('/x', (), 2)          # a duplicate
     assert t.lost_by_topic()['/x'] == 1
-    assert (t.restarts, t.duplicates) == (0, 1) or (t.restarts, t.duplicates) == (1, 1)
+    assert (t.restarts, t.duplicates) == (1, 1)
 
 
 @pytest.fixture
@@ -174,15 +210,15 @@ def test_replay_republishes_the_recorded_bytes_with_clock(cyclone, bags):
     player = Replayer(folder, node=node, rate=50.0, delay_s=0.5,
                       topics=list(types) + ['/hlwnet/host_assignment'])
     stats = player.run()
-    assert node.wait_for(lambda: len(got['/hlwnet/throughput']) == 100, 10.0)
+    assert node.wait_for(lambda: len(got['/hlwnet/throughput']) == 60, 10.0)
     with BagReader(folder) as bag:
         recorded = [bytes(d) for _, _, _, d in bag.raw_messages(['/hlwnet/throughput'])]
     assert [bytes(d) for d in got['/hlwnet/throughput']] == recorded
-    assert stats['published']['/hlwnet/host_assignment'] == 10
+    assert stats['published']['/hlwnet/host_assignment'] == 6
     assert len(got['/hlwnet/topology']) == 1
-    assert len(got['/clock']) >= 50  # best effort: nearly all arrive on loopback
-    assert 0.99 * 0.02 <= stats['wall_s'] <= 10.0
-    assert stats['sim_s'] == pytest.approx(0.99)
+    assert len(got['/clock']) >= 30  # best effort: nearly all arrive on loopback
+    assert 0.59 / 50 <= stats['wall_s'] <= 10.0
+    assert stats['sim_s'] == pytest.approx(0.59)
 
 
 def test_replay_rejects_a_bad_rate():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hlwnet_ros.errors import ConfigError, ModelFileError
-from hlwnet_ros.learning import rnn_dataset
+from hlwnet_ros.learning import rnn_dataset, rnn_inference
 from hlwnet_ros.learning.msnn_features import movement_angle
 from hlwnet_ros.learning.rnn_inference import RnnModel
 from hlwnet_ros.physics.geometry import ap_positions
@@ -36,7 +36,7 @@ def _random_model(seed=0):
 def test_window_positions_extrapolate_back_and_stay_in_the_room():
     pos = np.array([[5.0, 5.0], [0.02, 9.99]])
     vel = np.array([[1.0, 0.0], [2.0, -1.0]])
-    past = rnn_dataset.window_positions(pos, vel, 0.01, (10.0, 10.0))
+    past = rnn_inference.window_positions(pos, vel, 0.01, (10.0, 10.0))
     assert past.shape == (2, 10, 2)
     assert past[0, -1] == pytest.approx([5.0, 5.0])
     assert past[0, 0] == pytest.approx([4.91, 5.0])
@@ -46,8 +46,8 @@ def test_window_positions_extrapolate_back_and_stay_in_the_room():
 def test_window_features_read_the_host_column_angle_and_speed():
     pos, vel = np.array([[2.0, 3.0]]), np.array([[0.0, 3.0]])
     ap_xy = ap_positions(SC)[:, :2]
-    win = rnn_dataset.window_features(LinearChannel(), pos, vel, np.array([5]), ap_xy, SC)
-    past = rnn_dataset.window_positions(pos, vel, SC.step_s, (10.0, 10.0))[0]
+    win = rnn_inference.window_features(LinearChannel(), pos, vel, np.array([5]), ap_xy, SC)
+    past = rnn_inference.window_positions(pos, vel, SC.step_s, (10.0, 10.0))[0]
     assert win[0, :, 0] == pytest.approx(5 + past[:, 0] + 10 * past[:, 1])
     assert win[0, :, 2] == pytest.approx(np.full(10, 3.0))
     angle = movement_angle(past, np.repeat(vel, 10, axis=0), np.repeat(ap_xy[[5]], 10, axis=0))

@@ -9,6 +9,7 @@ import pytest
 from hlwnet_ros.cli import channel as channel_cli
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.physics import sinr_map, wifi_channel
+from hlwnet_ros.physics.capacity import capacity_mbps
 from hlwnet_ros.physics.channel import make_channel
 from hlwnet_ros.physics.sinr_model import SinrModel
 from hlwnet_ros.scenario import PRESETS
@@ -144,6 +145,18 @@ def test_exact_channel_between_centres_uses_the_cell_fading():
     np.testing.assert_allclose(s[:, 16], np.clip(expected, -20, 70))
     cap = ch.capacity_mbps(xy)
     assert cap.shape == (2, 17) and np.all(cap > 0)
+
+
+@pytest.mark.parametrize('preset', sorted(PRESETS))
+def test_one_lookup_gives_the_sinr_and_its_capacity(tmp_path, preset):
+    sc = PRESETS[preset].replace(channel_resolution_m=0.5)
+    xy = np.random.default_rng(7).uniform(-1.0, 11.0, (300, 2))  # some outside the room
+    for mode in ('map', 'exact'):
+        ch = make_channel(sc, cache_dir=str(tmp_path), mode=mode)
+        sinr, cap = ch.sinr_and_capacity(xy)
+        np.testing.assert_array_equal(sinr, ch.sinr_db(xy))
+        np.testing.assert_array_equal(cap, capacity_mbps(sinr, sc))
+        np.testing.assert_array_equal(cap, ch.capacity_mbps(xy))
 
 
 def test_unknown_channel_mode_is_a_config_error():

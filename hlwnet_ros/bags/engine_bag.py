@@ -5,7 +5,8 @@ writes, per step, what the graph's nodes publish (msg_schemas/TOPICS.md): ``/clo
 ``/ue_<k>/channel_state``, the network snapshot, the step throughput, UE feedback (or the
 controller's host assignment), handover events with their AdmitHandover request/response,
 and each UE's step completion; then ``summary.json`` holds exactly what ``hlwnet simulate``
-reports for that trial plus the bag's counts. So the bag tooling (info, replay, ``--check``,
+reports for that trial plus the bag's counts (``decision_runtime_s`` of a user-centric
+policy over the per-UE feedback, as the graph books it, not over the engine's calls). So the bag tooling (info, replay, ``--check``,
 plots) can be exercised and trusted without the node graph: the offline metrics of such a
 bag must equal the engine's.
 """
@@ -90,11 +91,13 @@ def _channel_and_snapshot(pub, state, hosts, stamp):
 def _decisions(pub, runner, state, due, before, after, stamp):
     n = state.step
     step_s = runner.scenario.step_s
+    runtime = runner.metrics.runtimes_s[-1] if len(due) else 0.0
     if runner.policy.schedule == 'network':
         if len(due):
             pub.put('/hlwnet/host_assignment', P + 'HostAssignment', stamp=stamp, step=n,
-                    n_ues=len(after), hosts=after, policy=runner.cfg.policy)
-        return
+                    n_ues=len(after), hosts=after, policy=runner.cfg.policy,
+                    decision_runtime_s=runtime)
+        return []
     for ue in due:
         pub.put('/hlwnet/ue_feedback', P + 'UeFeedback', publisher=int(ue), stamp=stamp,
                 step=n, ue_id=int(ue), n_aps=state.sinr_db.shape[1],
@@ -102,7 +105,9 @@ def _decisions(pub, runner, state, due, before, after, stamp):
                 x_m=state.positions[ue, 0], y_m=state.positions[ue, 1],
                 vx_mps=state.velocities[ue, 0], vy_mps=state.velocities[ue, 1],
                 previous_host_ap=int(before[ue]), host_ap=int(after[ue]),
-                next_interval_s=float(runner.scheduler.next_due[ue] - n) * step_s)
+                next_interval_s=float(runner.scheduler.next_due[ue] - n) * step_s,
+                decision_runtime_s=runtime)
+    return [runtime] * len(due)
 
 
 def _handovers(pub, runner, n, before, after, stamp, attempts):
@@ -144,6 +149,7 @@ def record_engine_run(cfg, path, seed=None, **recorder_options) -> dict:
         pub = _Publisher(rec, reg)
         _topology(pub, cfg, cfg.ues)
         attempts = np.zeros(cfg.ues, dtype=np.int64)
+        feedback_runtimes = []
         while not runner.done:
             state = runner.world.state()
             stamp = pub.stamp(state.step * step_ns)
@@ -153,7 +159,7 @@ def record_engine_run(cfg, path, seed=None, **recorder_options) -> dict:
             after = runner.association.hosts.copy()
             pub.put('/clock', 'rosgraph_msgs/msg/Clock', clock=stamp)
             _channel_and_snapshot(pub, state, after, stamp)
-            _decisions(pub, runner, state, due, before, after, stamp)
+            feedback_runtimes += _decisions(pub, runner, state, due, before, after, stamp)
             _handovers(pub, runner, state.step, before, after, stamp, attempts)
             pub.put('/hlwnet/throughput', P + 'StepThroughput', stamp=stamp, step=state.step,
                     n_ues=cfg.ues, throughput_mbps=runner.last_throughput, association=after,
@@ -163,6 +169,10 @@ def record_engine_run(cfg, path, seed=None, **recorder_options) -> dict:
                         step=state.step, role=ROLE_UE, entity_id=ue)
         result = runner.metrics.result(seed)
         summary = summarize(cfg.replace(trials=1, seed=seed), [result])
+        if runner.policy.schedule == 'user':
+            # the graph books one decision per UE feedback, the engine one per call
+            from hlwnet_ros.engine.metrics import runtime_summary
+            summary['decision_runtime_s'] = runtime_summary(feedback_runtimes)
         rec.flush()
         summary.update(rec.report())
         rec.close(summary)

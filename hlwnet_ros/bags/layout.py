@@ -4,7 +4,6 @@ The MCAP file is named as ``ros2 bag record`` names it (``<bag>_<split index>.mc
 never split). Commands accept the bag folder or the ``.mcap`` file itself.
 """
 
-import shutil
 from pathlib import Path
 
 import yaml
@@ -21,19 +20,33 @@ def mcap_name(folder) -> str:
     return f'{Path(folder).name}_0.mcap'
 
 
+def bag_files(folder):
+    """The files that make ``folder`` a bag: ``metadata.yaml`` and every ``.mcap`` file."""
+    folder = Path(folder)
+    return [p for p in [folder / METADATA_FILE, *sorted(folder.glob('*.mcap*'))]
+            if p.exists()]
+
+
 def prepare_folder(path, overwrite=False) -> Path:
-    """Create an empty bag folder ``path`` (ConfigError if it holds a bag already)."""
+    """Create the bag folder ``path``.
+
+    The folder may exist and hold other files of the run (``hlwnet run`` puts
+    ``params.yaml``, ``logs/`` and ``summary.json`` beside the bag), but no bag yet.
+
+    Raises:
+        ConfigError: ``path`` is a file, or holds a bag and ``overwrite`` is false.
+    """
     folder = Path(path)
     if folder.suffix == '.mcap':
         raise ConfigError(f'bag path {folder} must be a folder (bags/NAME), not an .mcap file')
-    if folder.exists():
-        if not folder.is_dir():
-            raise ConfigError(f'bag path {folder} exists and is not a folder')
-        if any(folder.iterdir()):
-            if not overwrite:
-                raise ConfigError(f'bag folder {folder} is not empty; choose another name or '
-                                  'pass overwrite=True (--overwrite)')
-            shutil.rmtree(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f'bag path {folder} exists and is not a folder')
+    old = bag_files(folder) if folder.exists() else []
+    if old and not overwrite:
+        raise ConfigError(f'bag folder {folder} already holds a bag ({old[0].name}); choose '
+                          'another name or pass overwrite=True')
+    for stale in old:
+        stale.unlink()
     folder.mkdir(parents=True, exist_ok=True)
     return folder
 

@@ -3,23 +3,28 @@
 The keys are those of ``hlwnet simulate``'s JSON (:func:`hlwnet_ros.engine.trials.summarize`)
 for one trial, computed the way the engine computes them (MODEL.md section 3):
 
-* ``throughput_mbps``: mean over steps of the summed UE throughput (``StepThroughput``);
-  ``per_ue_throughput_mbps``: each UE's mean over steps;
+* ``throughput_mbps``: mean over the run's steps (``n_steps`` of the run configuration in
+  the ``Topology``; a step whose ``StepThroughput`` is missing counts as zero, as in the
+  engine) of the summed UE throughput; ``per_ue_throughput_mbps``: each UE's mean;
 * ``satisfaction``: mean over steps and UEs of min(throughput / rate, 1) (rates from the
   ``NetworkSnapshot``, else the ``ChannelState`` messages);
-* ``handovers`` ``{hho, vho, total}``: host changes between consecutive steps of the
-  ``StepThroughput.association`` (the association actually served; horizontal between two
-  LiFi APs, vertical when WiFi is one end); ``handovers_per_ue_per_s`` = total / (N T dt);
+* ``handovers`` ``{hho, vho, total}``: ``HandoverEvent`` messages of kind HHO/VHO after
+  which the UE is at the target (outcome completed or release failed), as the recorder
+  counts them; a bag without that topic uses the host changes between consecutive steps of
+  ``StepThroughput.association`` instead; ``handovers_per_ue_per_s`` = total / (N T dt);
 * ``lb_executions_per_ue`` (``_per_s``): per-UE decisions / N (/ (N T dt)), counted from the
   controller's ``HostAssignment`` messages (N decisions each) when there are any, else one
   per ``UeFeedback`` message;
 * ``mean_update_interval_s``: the feedback's ``next_interval_s`` rounded to whole steps
-  (at least one) as the engine's scheduler books them, or the controller's interval;
+  (at least one) as the engine's scheduler books them, or the controller's interval (from
+  the run configuration, else the spacing of the assignments);
+* ``decision_runtime_s`` ``{median, p99}``: of the ``decision_runtime_s`` the feedback (or
+  the assignments) carry;
 * ``lost_messages``, ``lost_messages_by_topic`` (:mod:`.loss`), ``messages``,
   ``messages_by_topic`` (the bag's counts).
 
-Also reported, not compared unless ``summary.json`` has them: ``handover_events`` (completed
-HHO/VHO ``HandoverEvent`` messages) and ``malformed_messages``.
+Reported, never compared: ``association_changes`` (host changes between recorded steps, a
+cross-check of the handover events) and ``malformed_messages``.
 """
 
 import json
@@ -32,16 +37,22 @@ from hlwnet_ros.bags import layout
 from hlwnet_ros.bags.loss import SeqTracker
 from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.bags.schemas import real_type
-from hlwnet_ros.bags.run_record import KIND_HHO, KIND_VHO, OUTCOME_COMPLETED, from_bag
+from hlwnet_ros.bags.run_record import KIND_HHO, KIND_VHO, from_bag
 from hlwnet_ros.errors import BagError
 
 REQUIRED = ('throughput_mbps', 'per_ue_throughput_mbps', 'satisfaction', 'handovers')
 """Keys ``summary.json`` must have for a check to mean anything."""
 
 OPTIONAL = ('handovers_per_ue_per_s', 'lb_executions_per_ue', 'lb_executions_per_ue_per_s',
-            'mean_update_interval_s', 'lost_messages', 'lost_messages_by_topic', 'messages',
-            'messages_by_topic', 'handover_events')
+            'mean_update_interval_s', 'decision_runtime_s', 'lost_messages',
+            'lost_messages_by_topic', 'messages', 'messages_by_topic')
 """Keys compared when ``summary.json`` has them."""
+
+MOVED = (0, 3)
+"""HandoverEvent outcomes after which the UE is at the target (completed, release failed)."""
+
+MAX_LINES_PER_KEY = 6
+"""Differences listed per top-level key (``messages_by_topic`` can have hundreds)."""
 
 REL_TOL = ABS_TOL = 1e-9
 """Float tolerance: summation order may differ between the recorder and this check."""
@@ -55,18 +66,25 @@ def metrics_from_record(record, interval_s=None) -> dict:
            'per_ue_throughput_mbps': record.throughput.mean(axis=0).tolist(),
            'satisfaction': _satisfaction(record)}
     moves = record.association_handovers()
-    hho = sum(1 for m in moves if m[4] == 'hho')
-    vho = len(moves) - hho
+    changed_hho = sum(1 for m in moves if m[4] == 'hho')
+    changes = {'hho': changed_hho, 'vho': len(moves) - changed_hho, 'total': len(moves)}
+    if record.has_handover_topic:
+        moved = [e for e in record.handover_events if e[5] in MOVED]
+        hho = sum(1 for e in moved if e[4] == KIND_HHO)
+        vho = sum(1 for e in moved if e[4] == KIND_VHO)
+    else:
+        hho, vho = changes['hho'], changes['vho']
     out['handovers'] = {'hho': hho, 'vho': vho, 'total': hho + vho}
     out['handovers_per_ue_per_s'] = (hho + vho) / per_ue_s
     decisions = record.assignment_decisions or len(record.feedback_intervals_s)
     out['lb_executions_per_ue'] = decisions / n_ues
     out['lb_executions_per_ue_per_s'] = decisions / per_ue_s
     out['mean_update_interval_s'] = _mean_interval(record, interval_s)
-    done = [e for e in record.handover_events if e[5] == OUTCOME_COMPLETED]
-    ev_hho = sum(1 for e in done if e[4] == KIND_HHO)
-    ev_vho = sum(1 for e in done if e[4] == KIND_VHO)
-    out['handover_events'] = {'hho': ev_hho, 'vho': ev_vho, 'total': ev_hho + ev_vho}
+    from hlwnet_ros.engine.metrics import runtime_summary
+    out['decision_runtime_s'] = runtime_summary(
+        record.assignment_runtimes_s if record.assignment_decisions
+        else record.feedback_runtimes_s)
+    out['association_changes'] = changes
     out['malformed_messages'] = int(sum(record.malformed.values()))
     return out
 
@@ -82,10 +100,15 @@ def _satisfaction(record):
 def _mean_interval(record, interval_s):
     from hlwnet_ros.engine.scheduler import round_steps
     if record.assignment_decisions:
-        if interval_s is None:
+        if interval_s is not None:
+            steps = max(1, int(round_steps(interval_s, record.step_s)))
+        elif len(record.assignment_steps) > 1:
+            steps = int(np.diff(np.sort(record.assignment_steps)).min())
+        else:
             return None
-        return float(max(1, int(round_steps(interval_s, record.step_s))) * record.step_s)
-    booked = record.feedback_intervals_s[record.feedback_intervals_s > 0]
+        count = len(record.assignment_steps) * record.n_ues
+        return float(count * steps * record.step_s / count)  # the engine's sum / count
+    booked = record.feedback_intervals_s
     if booked.size == 0:
         return None
     steps = np.maximum(1, round_steps(booked, record.step_s))
@@ -146,6 +169,9 @@ def _diff(key, want, got):
         lines = []
         for sub in sorted(set(want) | set(got), key=str):
             lines.extend(_diff(f'{key}.{sub}', want.get(sub), got.get(sub)))
+        if len(lines) > MAX_LINES_PER_KEY:
+            more = len(lines) - MAX_LINES_PER_KEY + 1
+            lines = lines[:MAX_LINES_PER_KEY - 1] + [f'{key}: {more} more entries differ']
         return lines
     if isinstance(want, list) and isinstance(got, list):
         if len(want) != len(got):

@@ -51,10 +51,20 @@ class RunRecord:
     """(T, N) data-rate requirements, Mbps."""
     positions: Optional[np.ndarray] = None
     """(T, N, 2) metres."""
+    recorded: Optional[np.ndarray] = None
+    """(T,) True for the steps whose throughput is in the record (missing steps count as
+    zero throughput, as in the engine's means); ``None``: all."""
     feedback_intervals_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     """``next_interval_s`` of every UE feedback message."""
+    feedback_runtimes_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """``decision_runtime_s`` of every UE feedback message."""
+    assignment_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    """Step of every controller HostAssignment message."""
+    assignment_runtimes_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     assignment_decisions: int = 0
     """Per-UE decisions carried by controller HostAssignment messages."""
+    has_handover_topic: bool = False
+    """The record has a HandoverEvent topic (possibly empty)."""
     handover_events: list = field(default_factory=list)
     """``(step, ue, from_ap, to_ap, kind, outcome)`` of every HandoverEvent."""
     run_config: dict = field(default_factory=dict)
@@ -81,7 +91,10 @@ class RunRecord:
         """``(step, ue, old, new, 'hho' | 'vho')`` for each host change between two steps."""
         out = []
         lifi = self.is_lifi
+        ok = np.ones(len(self.steps), bool) if self.recorded is None else self.recorded
         for k in range(1, len(self.steps)):
+            if not (ok[k] and ok[k - 1]):
+                continue
             old, new = self.association[k - 1], self.association[k]
             for ue in np.flatnonzero((old >= 0) & (new >= 0) & (old != new)):
                 kind = 'hho' if lifi[old[ue]] and lifi[new[ue]] else 'vho'
@@ -131,7 +144,9 @@ def from_bag(bag, observe=None) -> RunRecord:
         rows[typename].append(msg)
     if topo is None:
         raise BagError(f'{bag.folder}: no {TOPOLOGY} message; cannot rebuild the run')
-    return _assemble(topo, rows, dict(malformed), str(bag.folder))
+    record = _assemble(topo, rows, dict(malformed), str(bag.folder))
+    record.has_handover_topic = HANDOVER in by_type
+    return record
 
 
 def _per_step(msgs):
@@ -142,43 +157,66 @@ def _per_step(msgs):
     return out
 
 
+def _run_json(topo):
+    try:
+        run = json.loads(topo.run_json) if topo.run_json else {}
+    except ValueError:
+        return {}
+    return run if isinstance(run, dict) else {}
+
+
 def _assemble(topo, rows, malformed, source):
     thr = _per_step(rows[THROUGHPUT])
     if not thr:
         raise BagError(f'{source}: no {THROUGHPUT} messages; cannot rebuild the run')
-    steps = np.array(sorted(thr), dtype=np.int64)
+    run = _run_json(topo)
     n_ues = int(topo.n_ues)
-    throughput = np.stack([np.asarray(thr[s].throughput_mbps, float) for s in steps])
-    association = np.stack([np.asarray(thr[s].association, np.int64) for s in steps])
+    n_steps = max(int(run.get('n_steps') or 0), max(thr) + 1)
+    steps = np.arange(n_steps, dtype=np.int64)
+    recorded = np.array([int(s) in thr for s in steps])
+    throughput = np.zeros((n_steps, n_ues))
+    association = np.full((n_steps, n_ues), -1, dtype=np.int64)
+    for s, m in thr.items():
+        throughput[s] = np.asarray(m.throughput_mbps, float)
+        association[s] = np.asarray(m.association, np.int64)
     rates, positions = _rates_positions(steps, n_ues, rows)
-    run = {}
-    if topo.run_json:
-        try:
-            run = json.loads(topo.run_json)
-        except ValueError:
-            run = {}
     return RunRecord(
         step_s=float(topo.step_s), steps=steps, throughput=throughput,
         association=association,
         ap_positions=np.asarray(topo.ap_positions_m, float).reshape(-1, 3),
         ap_types=np.asarray(topo.ap_types, np.int64),
         room_m=(float(topo.room_length_m), float(topo.room_width_m)),
-        rates=rates, positions=positions,
+        rates=rates, positions=positions, recorded=None if recorded.all() else recorded,
         feedback_intervals_s=np.array([m.next_interval_s for m in rows[FEEDBACK]], float),
+        feedback_runtimes_s=np.array([_runtime(m) for m in rows[FEEDBACK]], float),
+        assignment_steps=np.array([m.step for m in rows[ASSIGNMENT]], np.int64),
+        assignment_runtimes_s=np.array([m.decision_runtime_s for m in rows[ASSIGNMENT]],
+                                       float),
         assignment_decisions=int(sum(m.n_ues for m in rows[ASSIGNMENT])),
         handover_events=[(int(m.step), int(m.ue_id), int(m.from_ap), int(m.to_ap),
                           int(m.kind), int(m.outcome)) for m in rows[HANDOVER]],
         run_config=run, malformed=malformed, source=source)
 
 
+def _runtime(msg):
+    # older bags: UeFeedback without decision_runtime_s
+    return float(getattr(msg, 'decision_runtime_s', 0.0))
+
+
 def _rates_positions(steps, n_ues, rows):
-    """(T, N) rates and (T, N, 2) positions from snapshots, else from channel states."""
+    """(T, N) rates and (T, N, 2) positions from snapshots, else from channel states.
+
+    Steps without a message hold the nearest earlier known value (rates are fixed per run).
+    """
     snaps = _per_step(rows[SNAPSHOT])
-    if snaps and all(int(s) in snaps for s in steps):
-        rates = np.stack([np.asarray(snaps[s].rates_mbps, float) for s in steps])
-        pos = np.stack([np.asarray(snaps[s].positions_m, float).reshape(n_ues, 2)
-                        for s in steps])
-        return rates, pos
+    if snaps:
+        rates = np.full((len(steps), n_ues), np.nan)
+        pos = np.full((len(steps), n_ues, 2), np.nan)
+        for s, m in snaps.items():
+            if 0 <= s < len(steps):
+                rates[s] = np.asarray(m.rates_mbps, float)
+                pos[s] = np.asarray(m.positions_m, float).reshape(n_ues, 2)
+        return _fill_forward(rates), pos
     states = {}
     for m in rows[CHANNEL_STATE]:
         states.setdefault((int(m.step), int(m.ue_id)), m)
@@ -192,7 +230,20 @@ def _rates_positions(steps, n_ues, rows):
         if k is not None and 0 <= ue < n_ues:
             rates[k, ue] = m.rate_mbps
             pos[k, ue] = (m.x_m, m.y_m)
-    return rates, pos
+    return _fill_forward(rates), pos
+
+
+def _fill_forward(values):
+    """Fill the NaN rows of each column with its last known value (else the first one)."""
+    out = values.copy()
+    for col in range(out.shape[1]):
+        known = np.flatnonzero(np.isfinite(out[:, col]))
+        if known.size == 0:
+            continue
+        idx = np.maximum.accumulate(np.where(np.isfinite(out[:, col]),
+                                             np.arange(len(out)), known[0]))
+        out[:, col] = out[idx, col]
+    return out
 
 
 # --- from a trace -------------------------------------------------------------------------

@@ -12,4 +12,5 @@ TARGETS = {
     'msnn': 'hlwnet_ros.bench.msnn',
     'graph': 'hlwnet_ros.bench.graph',
     'middleware': 'hlwnet_ros.middleware.benchmarks',
+    'bag': 'hlwnet_ros.bags.bench',
 }

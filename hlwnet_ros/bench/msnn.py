@@ -6,7 +6,8 @@ Rows (median/min/max in microseconds):
 * ``msnn-batched``: 100 UEs at once, **per UE** (``total_us`` holds the whole batch);
 * ``msnn-single-torch`` / ``msnn-batched-torch``: the same network in torch (one thread for
   the single row), for comparison with the authors' torch MSNN (68 us per call here);
-* ``ms-atcnn-run``: one 10 s, 50-UE ``ms-atcnn`` trial in the engine (``seconds`` too).
+* ``ms-atcnn-run``: one 10 s, 50-UE ``ms-atcnn`` trial at 5 m/s in the engine (``seconds``
+  the whole run, ``policy_seconds`` the time inside the policy's ``decide`` calls).
 
 Targets: 10 us single, 0.2 us per UE batched, 0.5 s for the run.
 """
@@ -88,13 +89,16 @@ def _engine_row(quick: bool) -> list:
 
         def trial():
             return TrialRunner(cfg, 0, policy=MsAtcnnPolicy(ctx)).run()
+    last = []
     # One BLAS thread: small matmuls on a shared 2-core machine only spin with more.
     with threadpool_limits(limits=1):
-        result = trial()  # warm-up: SINR map, model files, numba
-        timing = measure(trial, repeats=1 if quick else 5, warmup=0)
+        trial()  # warm-up: SINR map, model files, numba
+        timing = measure(lambda: last.append(trial()), repeats=1 if quick else 5, warmup=0)
+    result = last[-1]
     return [row('ms-atcnn-run', RUN_UES, timing, seconds=timing['median_us'] * 1e-6,
-                duration_s=RUN_DURATION_S, speed_mps=RUN_SPEED_MPS,
-                mean_update_interval_s=result.mean_update_interval_s)]
+                policy_seconds=float(np.sum(result.decision_runtimes_s)),
+                decisions=int(result.interval_count), duration_s=RUN_DURATION_S,
+                speed_mps=RUN_SPEED_MPS, mean_update_interval_s=result.mean_update_interval_s)]
 
 
 def run(quick: bool = False) -> list:

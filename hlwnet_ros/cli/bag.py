@@ -8,6 +8,7 @@ Examples::
 """
 
 import json
+import sys
 
 DESCRIPTION = (
     'Inspect and repair rosbag2-format bags (metadata.yaml + MCAP) written by the metrics '
@@ -41,7 +42,7 @@ def add_parser(subparsers):
 
 
 def _usage(parser) -> int:
-    parser.print_help()
+    parser.print_help(sys.stderr)
     return 2
 
 

@@ -10,6 +10,7 @@ Examples::
 """
 
 import os
+import re
 
 from hlwnet_ros.errors import ConfigError
 
@@ -48,6 +49,9 @@ def add_parser(subparsers):
     p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
                    dest='options', help='option for every learned policy, e.g. '
                                         'msnn_models=DIR or atcnn_model=FILE (repeatable)')
+    p.add_argument('--suffix', metavar='TAG',
+                   help='write NAME-TAG.* instead of NAME.* (a variant, e.g. with --option '
+                        'msnn_criterion=ji2024 --suffix ji2024-labels); letters, digits, -')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: all cores)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
@@ -102,12 +106,16 @@ def run_experiment(name: str, args, runner) -> tuple:
         changes['trials'] = args.trials
     cfg = dataclasses.replace(cfg, **changes)
     cfg.load_scenario()  # a bad --scenario fails before any work
-    start = time.perf_counter()
+    start, cpu_before = time.perf_counter(), runner.cpu_s
     doc = module.run(cfg, runner)
     wall_s = time.perf_counter() - start
     if args.handover_cost:
         doc['name'] = f'{name}-handover-cost'
+    if args.suffix:
+        doc['name'] = f'{doc["name"]}-{args.suffix}'
+    doc['variant_of'] = name
     doc['wall_s'] = wall_s
+    doc['trial_cpu_s'] = runner.cpu_s - cpu_before
     doc['quick'] = bool(args.quick)
     return doc, write_all(args.out, doc, module.PLOT), wall_s
 
@@ -120,5 +128,7 @@ def _check(args) -> None:
     if args.scheduler is not None and '://' not in args.scheduler:
         raise ConfigError(f'--scheduler must be a Dask address like tcp://HOST:PORT, got '
                           f'{args.scheduler!r}')
+    if args.suffix is not None and not re.fullmatch(r'[A-Za-z0-9][A-Za-z0-9-]*', args.suffix):
+        raise ConfigError(f'--suffix {args.suffix!r}: use letters, digits and -')
     if args.name == 'reproduction' and not os.path.isdir(args.out):
         raise ConfigError(f'--out {args.out}: no such folder (run the experiments first)')

@@ -26,6 +26,11 @@ COMMANDS = (
     'hlwnet_ros.cli.evaluate',
     'hlwnet_ros.cli.bench',
     'hlwnet_ros.cli.doctor',
+    'hlwnet_ros.cli.bag',
+    'hlwnet_ros.cli.replay',
+    'hlwnet_ros.cli.plot',
+    'hlwnet_ros.cli.run',
+    'hlwnet_ros.cli.check',
 )
 
 DESCRIPTION = textwrap.fill(

@@ -71,7 +71,8 @@ class World:
         mobility: mobility model name (``rwp``, ``gauss-markov``, ``random-walk``).
         mobility_rng: generator for the speed draw and the mobility model.
         traffic_rng: generator for the data-rate requirements.
-        channel: a channel with ``sinr_db(xy)``; default: :func:`get_channel` of ``sc``.
+        channel: a :class:`~hlwnet_ros.physics.channel.Channel`, or any object with
+            ``sinr_db(xy)``; default: :func:`get_channel` of ``sc``.
     """
 
     def __init__(self, sc: Scenario, n_ues: int, speed_mps: float, mobility: str,
@@ -97,8 +98,14 @@ class World:
     def _observe(self) -> None:
         self.positions = np.asarray(self.mobility.positions, dtype=float)
         self.velocities = np.asarray(self.mobility.velocities, dtype=float)
-        self.sinr_db = np.asarray(self.channel.sinr_db(self.positions), dtype=float)
-        self.capacity_mbps = np.asarray(capacity_mbps(self.sinr_db, self.scenario), dtype=float)
+        both = getattr(self.channel, 'sinr_and_capacity', None)
+        if both is not None:  # a Channel: one lookup gives both
+            sinr, capacity = both(self.positions)
+        else:  # any object with sinr_db(xy), e.g. a test double
+            sinr = self.channel.sinr_db(self.positions)
+            capacity = capacity_mbps(sinr, self.scenario)
+        self.sinr_db = np.asarray(sinr, dtype=float)
+        self.capacity_mbps = np.asarray(capacity, dtype=float)
 
     @property
     def time_s(self) -> float:

@@ -45,11 +45,13 @@ class Config(ExperimentConfig):
     """Label criterion of the models and of the held-out labels."""
     label_seed: int = 9001
     """Seed of the held-out label traces (must differ from the training data's)."""
+    trace_s: float = 10.0
+    """Span of the reference instants of one label trace, seconds."""
 
     @classmethod
     def quick(cls) -> 'Config':
         """A smoke-sized held-out set (seconds)."""
-        return cls(per_type=20)
+        return cls(per_type=10, trace_s=2.0)
 
 
 def held_out_labels(cfg: Config, runner) -> tuple:
@@ -57,9 +59,10 @@ def held_out_labels(cfg: Config, runner) -> tuple:
     from hlwnet_ros.learning.msnn_dataset import MsnnDatasetConfig, generate, load_labels
     root = (Path(runner.cache.root) / 'msnn-heldout' if runner is not None and runner.cache
             else Path(tempfile.mkdtemp(prefix='hlwnet-heldout-')))
-    folder = root / f'{cfg.criterion}-{cfg.label_seed}-{cfg.per_type}'
+    folder = root / f'{cfg.criterion}-{cfg.label_seed}-{cfg.per_type}-{cfg.trace_s:g}'
     data_cfg = MsnnDatasetConfig(scenario=cfg.load_scenario(), criterion=cfg.criterion,
-                                 per_type=cfg.per_type, seed=cfg.label_seed)
+                                 per_type=cfg.per_type, seed=cfg.label_seed,
+                                 trace_s=cfg.trace_s)
     workers = runner.workers if runner is not None else 1
     generate(data_cfg, folder, workers=workers, progress=bool(runner and runner.progress))
     return load_labels(folder)

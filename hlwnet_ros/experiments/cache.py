@@ -3,7 +3,8 @@
 One trial is one ``(RunConfig, seed)``. Its key is the SHA-256 of the configuration (every
 field except ``seed`` and ``trials``, the scenario in full), the seed and the *code
 version*: a digest of the package source that can change a trial's numbers (everything but
-the CLI, benchmarks, experiments and ROS layers) and, for policies that load learned
+the CLI, benchmarks, experiments, ROS layers and the offline training, labelling and
+plotting modules) and, for policies that load learned
 models, of the model files they may read. A retrained model or an edited engine therefore
 misses the cache instead of returning stale numbers.
 
@@ -30,6 +31,9 @@ MODEL_FREE_POLICIES = frozenset({'sss', 'sss-ttt', 'gt'})
 #: Package folders whose code cannot change a trial's numbers.
 _NOT_TRIAL_CODE = frozenset({'experiments', 'cli', 'bench', 'middleware', 'nodes', 'graph',
                              'bags', '__pycache__'})
+#: Modules that only train, label or plot (never run inside a trial).
+_OFFLINE_PATTERNS = ('train_*.py', '*_torch.py', '*_dataset.py', '*_evaluation.py',
+                     'map_plot.py')
 _PACKAGE_DIR = Path(hlwnet_ros.__file__).resolve().parent
 
 
@@ -47,7 +51,7 @@ def source_digest() -> str:
     sha = hashlib.sha256(hlwnet_ros.__version__.encode())
     for path in sorted(_PACKAGE_DIR.rglob('*.py')):
         rel = path.relative_to(_PACKAGE_DIR)
-        if rel.parts[0] in _NOT_TRIAL_CODE:
+        if rel.parts[0] in _NOT_TRIAL_CODE or any(path.match(p) for p in _OFFLINE_PATTERNS):
             continue
         sha.update(str(rel).encode())
         sha.update(path.read_bytes())
@@ -64,24 +68,35 @@ def _cached_file_digest(path: str, mtime_ns: int, size: int) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def models_digest(policy: str, policy_options: dict) -> str:
+def model_files(policy: str, policy_options: dict, scenario_name: str) -> list:
+    """The shipped model files ``policy`` loads by default (globs; every file if unknown)."""
+    atcnn = f'atcnn_{scenario_name}.npz'
+    criterion = policy_options.get('msnn_criterion', 'paper')
+    return {'atcnn': [atcnn], 'atcnn-lr': [atcnn],
+            'ms-atcnn': [atcnn, f'msnn_{criterion}_type[1-4].npz'],
+            'rnn-atcnn': [atcnn, f'rnn_{scenario_name}.npz']}.get(policy, ['*.npz'])
+
+
+def models_digest(policy: str, policy_options: dict, scenario_name: str = 'ji2024') -> str:
     """Digest of the model files a policy may load ('' for model-free policies).
 
-    Covers every ``.npz`` of the shipped models folder and of any folder or file named in
-    the policy options (``atcnn_model``, ``msnn_models``, ``rnn_model``, ...).
+    Covers the shipped files it loads by default (:func:`model_files`) and every ``.npz``
+    of a folder or file named in the policy options (``atcnn_model``, ``msnn_models``,
+    ``rnn_model``, ...), so retraining one model invalidates only the trials that use it.
     """
     if policy in MODEL_FREE_POLICIES:
         return ''
     from hlwnet_ros.learning.model_files import MODELS_DIR
-    places = [Path(MODELS_DIR)]
-    places += [Path(v) for v in policy_options.values()
-               if isinstance(v, str) and (os.sep in v or v.endswith('.npz'))]
+    files = [p for pattern in model_files(policy, policy_options, scenario_name)
+             for p in sorted(Path(MODELS_DIR).glob(pattern))]
+    for value in policy_options.values():
+        if isinstance(value, str) and (os.sep in value or value.endswith('.npz')):
+            place = Path(value)
+            files += sorted(place.glob('*.npz')) if place.is_dir() else [place]
     sha = hashlib.sha256()
-    for place in places:
-        files = sorted(place.glob('*.npz')) if place.is_dir() else [place]
-        for path in files:
-            if path.is_file():
-                sha.update(f'{path.name}:{_file_digest(path)};'.encode())
+    for path in files:
+        if path.is_file():
+            sha.update(f'{path}:{_file_digest(path)};'.encode())
     return sha.hexdigest()
 
 
@@ -92,7 +107,7 @@ def trial_key(cfg, seed: int) -> str:
         config.pop(name, None)
     payload = {'config': config, 'seed': int(seed), 'record': RECORD_VERSION,
                'code': source_digest(),
-               'models': models_digest(cfg.policy, dict(cfg.policy_options))}
+               'models': models_digest(cfg.policy, dict(cfg.policy_options), cfg.scenario.name)}
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -34,7 +34,7 @@ class Config(ExperimentConfig):
     @classmethod
     def quick(cls) -> 'Config':
         """A smoke-sized set of runs (seconds)."""
-        return cls(trials=4, duration_s=1.0)
+        return cls(trials=3, duration_s=1.0)
 
 
 def draws(cfg: Config) -> list:

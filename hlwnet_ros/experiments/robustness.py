@@ -36,7 +36,7 @@ class Config(ExperimentConfig):
     @classmethod
     def quick(cls) -> 'Config':
         """A smoke-sized sweep (seconds)."""
-        return cls(trials=2, ue_counts=(20, 60), duration_s=1.0)
+        return cls(trials=2, ue_counts=(20,), duration_s=1.0)
 
 
 def points(cfg: Config) -> list:

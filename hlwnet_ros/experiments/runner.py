@@ -158,11 +158,15 @@ def limit_threads() -> None:
 
 def run_job(job: tuple) -> dict:
     """Run one trial ``(cfg, seed)`` and return its record (local workers and Dask alike)."""
+    import time
     from hlwnet_ros.engine.simulation import run_trial
     cfg, seed = job
     ensure_policies()
     limit_threads()
-    return trial_record(run_trial(cfg, seed))
+    start = time.process_time()
+    record = trial_record(run_trial(cfg, seed))
+    record['cpu_s'] = time.process_time() - start  # the budget, whatever the machine's load
+    return record
 
 
 def _warm_up(cfg: RunConfig) -> None:
@@ -194,7 +198,10 @@ class Runner:
         self.progress = progress
         self.trials_run = 0
         """Trials actually simulated (not answered from the cache)."""
+        self.cpu_s = 0.0
+        """CPU seconds of the distinct trials returned so far (cached ones included)."""
         self._checked = {}
+        self._seen = set()
 
     def run(self, points: List[Point]) -> List[PointResult]:
         """Every trial of every point; results in the order of ``points``."""
@@ -215,6 +222,9 @@ class Runner:
         records = self._records(wanted)
         for res, keys in zip(results, slots):
             res.records = [records[k] for k in keys]
+        for key in set(wanted) - self._seen:
+            self._seen.add(key)
+            self.cpu_s += records[key].get('cpu_s') or 0.0
         return results
 
     def _check(self, cfg: RunConfig) -> Optional[str]:

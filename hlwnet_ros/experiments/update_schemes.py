@@ -36,7 +36,7 @@ class Config(ExperimentConfig):
     @classmethod
     def quick(cls) -> 'Config':
         """A smoke-sized sweep (seconds)."""
-        return cls(trials=2, speeds=(1, 5), duration_s=1.0)
+        return cls(trials=2, speeds=(5,), duration_s=1.0)
 
 
 def first_points(cfg: Config) -> list:

@@ -103,6 +103,17 @@ class NodeProcess:
         """Whether the process is still running."""
         return self.proc is not None and self.returncode is None
 
+    def cpu_s(self):
+        """CPU seconds (user + system) used so far; ``None`` once the process is gone."""
+        if not self.alive:
+            return None
+        try:
+            fields = Path(f'/proc/{self.proc.pid}/stat').read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            return None
+        # fields[11], fields[12] are utime and stime (stat fields 14 and 15), in clock ticks
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
     def sample_rss(self) -> None:
         """Read the peak resident set size (``VmHWM``) while the process lives."""
         if not self.alive:

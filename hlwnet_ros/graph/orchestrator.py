@@ -42,9 +42,13 @@ class RunOptions:
     step_timeout_s: float = 30.0
     run_timeout_s: Optional[float] = None
     """Wall-clock limit after discovery; default 120 s + 0.5 s per simulated step."""
-    recorder: bool = True
     extra_params: dict = field(default_factory=dict)
     """More shared parameters (e.g. ``service_timeout_s``)."""
+    adjust_processes: Optional[object] = None
+    """``callback(processes)`` before they start (tests replace a node's command)."""
+    on_discovered: Optional[object] = None
+    """``callback(probe_node)`` run once the graph is discovered (the conformance checks);
+    the probe keeps spinning until the run ends, so its subscriptions see the run."""
 
 
 @dataclass
@@ -60,7 +64,7 @@ class RunOutcome:
 def write_params(cfg, opts: RunOptions, path: Path) -> None:
     """The ROS 2 params file of the run (shared values under ``/**``)."""
     shared = params_from_config(cfg, step_timeout_s=float(opts.step_timeout_s),
-                                expect_recorder=bool(opts.recorder), use_sim_time=True,
+                                expect_recorder=True, use_sim_time=True,
                                 output_dir=str(Path(opts.out_dir).resolve()),
                                 **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
@@ -85,18 +89,18 @@ def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> l
     procs += [node(topics.ue_node(k), 'ue_agent', ue_id=k) for k in range(cfg.ues)]
     if uses_controller(cfg.policy):
         procs.append(node(topics.CONTROLLER_NODE, 'lb_controller'))
-    if opts.recorder:
-        procs.append(node(topics.RECORDER_NODE, 'metrics_recorder'))
+    procs.append(node(topics.RECORDER_NODE, 'metrics_recorder'))
     return procs
 
 
-def _shape(cfg, recorder):
+def graph_shape(cfg) -> GraphShape:
+    """The :class:`GraphShape` of a run of ``cfg`` (with the recorder)."""
     from hlwnet_ros.nodes.run_params import RunParams
     params = RunParams(scenario=cfg.scenario, policy=cfg.policy, interval_s=cfg.interval_s,
                        n_ues=cfg.ues, speed_mps=cfg.speed_mps, mobility=cfg.mobility,
                        duration_s=cfg.duration_s, seed=cfg.seed,
                        condition_info=cfg.condition_info, runtime_lag=cfg.runtime_lag)
-    return GraphShape.of(params, recorder=recorder)
+    return GraphShape.of(params, recorder=True)
 
 
 def _warm_map(cfg) -> None:
@@ -119,21 +123,30 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     import hlwnet_ros.middleware as mw
     probe = mw.Node(PROBE_NODE, argv=[])
     procs = plan_processes(cfg, opts, params_file, log_dir)
+    if opts.adjust_processes is not None:
+        opts.adjust_processes(procs)
     timings = {}
     try:
         started = time.monotonic()
         for p in procs:
             p.start()
         log(f'started {len(procs)} process(es); waiting for the graph')
-        problem = _wait_for_graph(probe, _shape(cfg, opts.recorder), procs, opts)
+        problem = _wait_for_graph(probe, graph_shape(cfg), procs, opts)
         timings['discovery_s'] = time.monotonic() - started
         if problem:
             return _fail(procs, problem)
         log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
             f'{cfg.n_steps} lockstep steps')
+        if opts.on_discovered is not None:
+            opts.on_discovered(probe)
         run_start = time.monotonic()
-        problem = _wait_for_end(procs, opts, cfg)
+        cpu_start = _cpu(procs)
+        timings['startup_cpu_s'] = cpu_start
+        for p in procs:
+            p.cpu_at_start_s = getattr(p, 'cpu_used_s', 0.0)
+        problem = _wait_for_end(procs, opts, cfg, probe, timings)
         timings['run_s'] = time.monotonic() - run_start
+        timings['run_cpu_s'] = timings.pop('cpu_at_end', _cpu(procs)) - cpu_start
     except KeyboardInterrupt:
         stop_all(procs)
         raise
@@ -171,21 +184,33 @@ def _wait_for_graph(probe, shape, procs, opts) -> Optional[str]:
             p.sample_rss()
 
 
-def _wait_for_end(procs, opts, cfg) -> Optional[str]:
+def _cpu(procs) -> float:
+    """CPU seconds used by the live node processes so far (each process keeps its reading)."""
+    total = 0.0
+    for p in procs:
+        used = p.cpu_s()
+        if used is not None:
+            p.cpu_used_s = used
+        total += getattr(p, 'cpu_used_s', 0.0)
+    return total
+
+
+def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     """Wait for the simulator and the recorder to finish; ``None`` or the reason they did not."""
-    finishers = {'hlwnet_compose'} if opts.compose else \
-        {topics.SIM_NODE} | ({topics.RECORDER_NODE} if opts.recorder else set())
+    import hlwnet_ros.middleware as mw
+    finishers = {'hlwnet_compose'} if opts.compose else {topics.SIM_NODE, topics.RECORDER_NODE}
     limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
     deadline = time.monotonic() + limit
     last_rss = 0.0
     while any(p.alive for p in procs if p.name in finishers):
+        timings['cpu_at_end'] = _cpu(procs)  # the last reading while everyone lived
         if time.monotonic() > deadline:
             return f'the run did not finish within {limit:g} s'
         if time.monotonic() - last_rss > 1.0:
             for p in procs:
                 p.sample_rss()
             last_rss = time.monotonic()
-        time.sleep(POLL_S)
+        mw.spin_once(probe, timeout_sec=POLL_S)
     failed = [p for p in procs if p.name in finishers and p.returncode not in (0, None)]
     if failed:
         return '; '.join(f'{p.name} exited with code {p.returncode}:\n{p.log_tail()}'
@@ -211,23 +236,27 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
     sim = _read_json(out / 'room_sim.json')
     nodes = {p.name: {'kind': p.executable, 'exit_code': p.returncode,
                       'stopped_by': p.stopped_by, 'peak_rss_mb': p.peak_rss_mb,
-                      'log': str(p.log_path)} for p in procs}
+                      'run_cpu_s': _run_cpu(p), 'log': str(p.log_path)} for p in procs}
     lost = dict((sim or {}).get('lost', {}))
     early = {p.name: p.returncode for p in procs if p.stopped_by is None
              and p.name not in (topics.SIM_NODE, topics.RECORDER_NODE, 'hlwnet_compose')}
     graph = {'mode': 'lockstep', 'compose': opts.compose, 'processes': len(procs),
              'discovery_s': timings.get('discovery_s'), 'run_s': timings.get('run_s'),
+             'startup_cpu_s': timings.get('startup_cpu_s'),
+             'run_cpu_s': timings.get('run_cpu_s'),
              'lockstep_wall_s': (sim or {}).get('lockstep_wall_s'),
              'steps_per_s': (sim or {}).get('steps_per_s'), 'room_sim': sim,
              'nodes_lost': sorted(set(lost) | set(early)), 'nodes': nodes,
-             'rss_mb_by_kind': rss_by_kind(procs)}
+             'rss_mb_by_kind': rss_by_kind(procs), 'run_cpu_s_by_kind': cpu_by_kind(procs)}
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'
         return RunOutcome(EXIT_FAILED, summary, message, procs)
     summary.setdefault('graph', {}).update(graph)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     complete = summary['graph'].get('complete', False)
-    bad_exit = [p.name for p in procs if p.returncode not in (0, None)]
+    # a node we stopped (SIGINT, then SIGTERM / SIGKILL if slow) ran to the end whatever
+    # its exit code; one that ended by itself must have exited 0
+    bad_exit = [p.name for p in procs if p.stopped_by is None and p.returncode != 0]
     if complete and not graph['nodes_lost'] and not bad_exit:
         return RunOutcome(EXIT_OK, summary, 'every node ran to the end', procs)
     reasons = []
@@ -240,6 +269,22 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
                        + '; '.join(summary['graph'].get('missing', [])))
     return RunOutcome(EXIT_DEGRADED, summary, 'degraded run (' + '; '.join(reasons) + ')',
                       procs)
+
+
+def _run_cpu(p):
+    if not hasattr(p, 'cpu_at_start_s'):
+        return None
+    return getattr(p, 'cpu_used_s', 0.0) - p.cpu_at_start_s
+
+
+def cpu_by_kind(procs) -> dict:
+    """``{kind: CPU seconds of the lockstep phase, summed over the kind's processes}``."""
+    out = {}
+    for p in procs:
+        used = _run_cpu(p)
+        if used is not None:
+            out[p.executable] = out.get(p.executable, 0.0) + used
+    return out
 
 
 def rss_by_kind(procs) -> dict:
@@ -277,7 +322,7 @@ def format_table(outcome: RunOutcome) -> str:
 
 
 def check_out_dir(path: str) -> None:
-    """ConfigError unless ``path`` can be the run's output folder."""
+    """Raise ConfigError unless ``path`` can be the run's output folder."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ConfigError(f'--out {path} exists and is not a folder')

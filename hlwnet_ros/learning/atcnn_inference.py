@@ -22,7 +22,7 @@ from hlwnet_ros.learning.mirror import (RATE_MAX_MBPS, SNR_MAX_DB, SNR_MIN_DB, c
                                         mirror_input, normalise_rate, normalise_snr,
                                         rate_divisors)
 from hlwnet_ros.learning.atcnn_kernels import (add_rows_matmul, first_layer_sums,
-                                               one_target_logits, relu_layer)
+                                               one_target_logits)
 
 KIND = 'atcnn'
 #: Condition layers of the network (Linear + BN + ReLU each).
@@ -178,12 +178,13 @@ class AtcnnModel:
     def _head(self, h, x_target) -> np.ndarray:
         """Layers 2..3 of the condition branch, the target branch, combiner and softmax.
 
-        The wide layer runs in numba so that no multi-threaded BLAS call sits on the decision
-        path (thread contention on a busy host costs milliseconds).
+        These are BLAS calls: run decision processes with one BLAS thread (as the node
+        launcher and the experiment runner do); a multi-threaded BLAS on a busy host can
+        spend milliseconds waiting for its threads.
         """
-        a = np.ascontiguousarray(h, np.float32)
+        a = np.maximum(h, 0.0)
         for w, b in self.layers[1:]:
-            a = relu_layer(a, w, b, np.empty((len(a), len(b)), np.float32))
+            a = np.maximum(a @ w + b, 0.0)
         logits = (x_target @ self.w_target) @ self.comb_target + a @ self.comb_cond
         logits -= logits.max(axis=1, keepdims=True)
         e = np.exp(logits)

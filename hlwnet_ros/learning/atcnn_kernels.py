@@ -58,14 +58,6 @@ def add_rows_matmul(x, w, bias, out):
 
 
 @numba.njit(cache=True, fastmath=True)
-def relu_layer(a, w, bias, out):
-    """``out = relu(relu(a) @ w + bias)`` for a batch of rows ``a`` (N, K)."""
-    for n in range(a.shape[0]):
-        relu_matvec(a[n], w, bias, out[n])
-    return out
-
-
-@numba.njit(cache=True, fastmath=True)
 def relu_matvec(a, w, bias, out):
     """``out = relu(relu(a) @ w + bias)`` for one vector, skipping the zeros of ``relu(a)``."""
     out[:] = bias

@@ -314,6 +314,9 @@ def add_dataset_arguments(parser) -> None:
                         help='span of reference instants per trace, s (default 10)')
     parser.add_argument('--t0-spacing', type=float, default=1.0, metavar='S',
                         help='seconds between reference instants t0 (default 1)')
+    parser.add_argument('--degradation', type=float, default=msnn_labels.DEGRADATION,
+                        metavar='FRACTION',
+                        help='allowed throughput drop dG, in (0, 1) (default 0.05 = 5 %%)')
     parser.add_argument('--rule', choices=('max', 'first'), default='max',
                         help="paper criterion: the largest T meeting the 5 %% bound "
                              "('max', the paper's max{T}) or the T before the first miss")
@@ -331,7 +334,8 @@ def run_dataset(args) -> int:
     cfg = MsnnDatasetConfig(
         scenario=scenario, criterion=args.criterion, per_type=args.per_type, seed=args.seed,
         n_ues=args.ues, speed_range=(args.speed_min, args.speed_max), trace_s=args.trace_s,
-        t0_spacing_s=args.t0_spacing, paper_rule=args.rule, atcnn_path=args.atcnn_model)
+        t0_spacing_s=args.t0_spacing, degradation=args.degradation, paper_rule=args.rule,
+        atcnn_path=args.atcnn_model)
     if args.workers < 1:
         raise ConfigError(f'--workers = {args.workers} must be >= 1')
     meta = generate(cfg, args.out, workers=args.workers, progress=not args.no_progress)

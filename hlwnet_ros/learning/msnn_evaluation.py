@@ -116,9 +116,10 @@ def write_card(models_dir, criterion: str, evaluation: dict = None) -> Path:
         held_out = _evaluation_markdown(evaluation)
     elif path.is_file() and _CARD_MARK in path.read_text():
         held_out = path.read_text().split(_CARD_MARK, 1)[1]
-    metas = []
-    for file in sorted(models_dir.glob(f'msnn_{criterion}_*.npz')):
-        metas.append((file.name, MsnnModel.load(file).meta))
+    metas = [(f.name, MsnnModel.load(f).meta)
+             for f in models_dir.glob(f'msnn_{criterion}_*.npz')]
+    # Per-type models first, then the mixed one, then the ablations.
+    metas.sort(key=lambda nm: (nm[1].get('ablation') or '', nm[1].get('ap_type') == 0, nm[0]))
     if not metas:
         raise ConfigError(f'no msnn_{criterion}_*.npz models in {models_dir}')
     text = _card_header(criterion, metas) + _CARD_MARK + held_out
@@ -143,8 +144,8 @@ def _card_header(criterion: str, metas) -> str:
         f'`{first.get("scenario_hash")}`), ATCNN sha256 `{first.get("atcnn_sha256")}`',
         f'- training: {first.get("epochs")} epochs, Adam lr {first.get("lr")}, batch '
         f'{first.get("batch_size")}, BatchNorm {first.get("batchnorm_folded")}, '
-        f'validation = {first.get("val_fraction")} of the UE tracks, model seed = '
-        f'{first.get("seed")} + model index', '',
+        f'validation = {first.get("val_fraction")} of the UE tracks, training seed '
+        f'{first.get("train_seed", first.get("seed"))} (model k of the job list: seed + k)', '',
         '## Models (training / validation split)', '',
         '| file | inputs | n train | n val | train loss | val loss | val/train | val MAE s |',
         '|---|---|---|---|---|---|---|---|']
@@ -168,6 +169,7 @@ def _label_means(meta: dict) -> str:
 def _evaluation_markdown(ev: dict) -> str:
     lines = ['', f'## Held-out evaluation (data seed {ev.get("data_seed")}, '
                  f'held out: {ev.get("held_out")})', '',
+             '```', ev.get('data_command') or '', ev.get('command') or '', '```', '',
              '| models | type | n | MAE s | error var s² | CI80 ms | val/train |',
              '|---|---|---|---|---|---|---|']
     blocks = [('per-type', ev['per_type']), ('mixed', ev['mixed'])]
@@ -199,9 +201,10 @@ def add_evaluate_arguments(parser) -> None:
 
 def run_evaluate(args) -> int:
     """Handler of ``hlwnet evaluate msnn``: print the table, write JSON and the card."""
-    from hlwnet_ros.learning.msnn_dataset import load_labels
+    from hlwnet_ros.learning.msnn_dataset import cli_command, load_labels
     data, meta = load_labels(args.data)
     ev = evaluate(data, meta, args.models, args.criterion)
+    ev.update(command=cli_command(), data_command=meta.get('command'))
     if not ev['held_out']:
         print('warning: these labels are the training data of the models, not held out',
               file=sys.stderr)

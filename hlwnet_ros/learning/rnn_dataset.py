@@ -11,9 +11,9 @@ The window is *reconstructed* from the UE's state at the update instant: its pos
 over the last 90 ms at its current velocity (clipped into the room), the SINR to the host
 chosen at that instant at each of them, the angle and the speed. The engine's policies see
 only the current state, so the same reconstruction serves training and inference
-(:func:`window_features`); under random waypoint and random walk it is the true history
-except within 90 ms after a turn. The authors' window held the true history against the
-per-step ideal host.
+(:func:`~hlwnet_ros.learning.rnn_inference.window_features`); under random waypoint and
+random walk it is the true history except within 90 ms after a turn. The authors' window
+held the true history against the per-step ideal host.
 
 :func:`build_windows` replays each labelled trace's mobility (same seeds as
 ``msnn_dataset.label_trace``) to recover the positions and velocities at every t0 and
@@ -23,50 +23,10 @@ checks the replay against the stored SINR.
 import numpy as np
 
 from hlwnet_ros.errors import ConfigError
-from hlwnet_ros.learning.msnn_features import movement_angle
+from hlwnet_ros.learning.rnn_inference import FEATURES, WINDOW, window_features
 
-#: Steps in one RNN input window.
-WINDOW = 10
-#: Input features per step, in order.
-FEATURES = ('sinr_db', 'theta_rad', 'speed_mps')
 #: Largest |stored - replayed| SINR (dB) accepted when replaying a labelled trace.
 REPLAY_TOLERANCE_DB = 1e-6
-
-
-def window_positions(positions, velocities, step_s: float, room_xy, window: int = WINDOW):
-    """(N, W, 2) positions at t - (W-1-i) * step_s at the current velocity, in the room."""
-    lag = (np.arange(window) - (window - 1)) * step_s           # -(W-1)dt .. 0
-    past = positions[:, None, :] + lag[None, :, None] * velocities[:, None, :]
-    return np.clip(past, 0.0, np.asarray(room_xy, dtype=float))
-
-
-def window_features(channel, positions, velocities, hosts, ap_xy, scenario,
-                    window: int = WINDOW) -> np.ndarray:
-    """(N, W, 3) RNN input windows of N UEs against their hosts (module docstring).
-
-    Args:
-        channel: an object with ``sinr_db(xy (M, 2)) -> (M, A)``.
-        positions: (N, 2) current positions, metres.
-        velocities: (N, 2) current velocities, m/s.
-        hosts: (N,) host AP of each UE.
-        ap_xy: (A, 2+) AP positions, metres.
-        scenario: the scenario (step and room size).
-        window: steps per window.
-    """
-    positions = np.asarray(positions, dtype=float)
-    velocities = np.asarray(velocities, dtype=float)
-    hosts = np.asarray(hosts, dtype=np.int64)
-    n = len(hosts)
-    room = (scenario.room_length_m, scenario.room_width_m)
-    past = window_positions(positions, velocities, scenario.step_s, room, window)
-    sinr = np.asarray(channel.sinr_db(past.reshape(-1, 2)), dtype=float).reshape(n, window, -1)
-    out = np.empty((n, window, len(FEATURES)))
-    out[:, :, 0] = np.take_along_axis(sinr, hosts[:, None, None], axis=2)[:, :, 0]
-    host_xy = np.repeat(np.asarray(ap_xy, dtype=float)[hosts, :2], window, axis=0)
-    vel = np.repeat(velocities, window, axis=0)
-    out[:, :, 1] = movement_angle(past.reshape(-1, 2), vel, host_xy).reshape(n, window)
-    out[:, :, 2] = np.hypot(velocities[:, 0], velocities[:, 1])[:, None]
-    return out
 
 
 def labels_scenario(meta: dict):

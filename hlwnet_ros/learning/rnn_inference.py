@@ -7,6 +7,11 @@ normalisation). Each step of each layer is ``h = tanh(W_ih x + W_hh h + b)``; th
 comes from the top layer's state after the window's last step. The hidden state can be
 passed in and is returned, so a caller may carry it from one call to the next (the
 authors' inference did; their single state shared by every UE is kept per UE here).
+
+The input window (:func:`window_features`, shared with training through
+:mod:`rnn_dataset`) is reconstructed from the UE's state at the update instant: its
+positions over the last 90 ms at its current velocity, clipped into the room, the SINR to
+the host at each, the movement angle and the speed.
 """
 
 from pathlib import Path
@@ -15,8 +20,49 @@ import numpy as np
 
 from hlwnet_ros.errors import ModelFileError
 from hlwnet_ros.learning.model_files import MODELS_DIR, load_model, require_arrays
+from hlwnet_ros.learning.msnn_features import movement_angle
 
 KIND = 'rnn'
+#: Steps in one RNN input window.
+WINDOW = 10
+#: Input features per step, in order.
+FEATURES = ('sinr_db', 'theta_rad', 'speed_mps')
+
+
+def window_positions(positions, velocities, step_s: float, room_xy, window: int = WINDOW):
+    """(N, W, 2) positions at t - (W-1-i) * step_s at the current velocity, in the room."""
+    lag = (np.arange(window) - (window - 1)) * step_s           # -(W-1)dt .. 0
+    past = positions[:, None, :] + lag[None, :, None] * velocities[:, None, :]
+    return np.clip(past, 0.0, np.asarray(room_xy, dtype=float))
+
+
+def window_features(channel, positions, velocities, hosts, ap_xy, scenario,
+                    window: int = WINDOW) -> np.ndarray:
+    """(N, W, 3) RNN input windows of N UEs against their hosts (module docstring).
+
+    Args:
+        channel: an object with ``sinr_db(xy (M, 2)) -> (M, A)``.
+        positions: (N, 2) current positions, metres.
+        velocities: (N, 2) current velocities, m/s.
+        hosts: (N,) host AP of each UE.
+        ap_xy: (A, 2+) AP positions, metres.
+        scenario: the scenario (step and room size).
+        window: steps per window.
+    """
+    positions = np.asarray(positions, dtype=float)
+    velocities = np.asarray(velocities, dtype=float)
+    hosts = np.asarray(hosts, dtype=np.int64)
+    n = len(hosts)
+    room = (scenario.room_length_m, scenario.room_width_m)
+    past = window_positions(positions, velocities, scenario.step_s, room, window)
+    sinr = np.asarray(channel.sinr_db(past.reshape(-1, 2)), dtype=float).reshape(n, window, -1)
+    out = np.empty((n, window, len(FEATURES)))
+    out[:, :, 0] = np.take_along_axis(sinr, hosts[:, None, None], axis=2)[:, :, 0]
+    host_xy = np.repeat(np.asarray(ap_xy, dtype=float)[hosts, :2], window, axis=0)
+    vel = np.repeat(velocities, window, axis=0)
+    out[:, :, 1] = movement_angle(past.reshape(-1, 2), vel, host_xy).reshape(n, window)
+    out[:, :, 2] = np.hypot(velocities[:, 0], velocities[:, 1])[:, None]
+    return out
 
 
 class RnnModel:

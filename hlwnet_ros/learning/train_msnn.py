@@ -183,7 +183,7 @@ def train_all(data: dict, data_meta: dict, out_dir, *, what: str = 'all', epochs
               'scenario_name': data_meta['scenario_name'], 'criterion': criterion,
               'output_scale_s': SCALE_S, 'min_interval_s': MIN_S, 'max_interval_s': MAX_S,
               'batchnorm_folded': batchnorm, 'epochs': epochs, 'lr': lr,
-              'batch_size': batch_size, 'val_fraction': val_fraction,
+              'batch_size': batch_size, 'val_fraction': val_fraction, 'train_seed': seed,
               'data_seed': data_meta['seed'], 'data_shard_key': data_meta['shard_key'],
               'atcnn_sha256': data_meta['atcnn_sha256'], 'git_commit': git_commit(),
               'data_command': data_meta.get('command'),

@@ -114,16 +114,26 @@ def _seconds(model, xn) -> np.ndarray:
         return np.clip(SCALE_S * model(xn)[0].double().numpy(), MIN_S, MAX_S)
 
 
+def first_per_type(data: dict, per_type: int = None) -> dict:
+    """The first ``per_type`` rows of each AP type (all rows for None), in dataset order."""
+    if per_type is None:
+        return data
+    keep = np.zeros(len(data['ap_type']), dtype=bool)
+    for ap_type in np.unique(data['ap_type']):
+        keep[np.flatnonzero(data['ap_type'] == ap_type)[:per_type]] = True
+    return {name: np.asarray(values)[keep] for name, values in data.items()}
+
+
 def train_and_export(data_dir, out, *, epochs: int = 100, lr: float = 1e-3,
                      batch_size: int = 100, val_fraction: float = 0.2, seed: int = 0,
-                     progress: bool = True) -> dict:
+                     per_type: int = None, progress: bool = True) -> dict:
     """Build the windows of ``data_dir``, train, write ``out`` and its card; the metadata."""
     import torch
     from hlwnet_ros.learning.model_files import git_commit, save_model
     from hlwnet_ros.learning.msnn_dataset import load_labels
     torch.set_num_threads(1)  # a tiny network: threads only add overhead
     data, data_meta = load_labels(data_dir)
-    samples = build_windows(data, data_meta)
+    samples = build_windows(first_per_type(data, per_type), data_meta)
     val = split_by_trace(samples['trace'], val_fraction, seed)
     arrays, metrics, _ = train(samples['x'], samples['label_s'], val, epochs=epochs, lr=lr,
                                batch_size=batch_size, seed=seed, progress=progress)
@@ -132,6 +142,7 @@ def train_and_export(data_dir, out, *, epochs: int = 100, lr: float = 1e-3,
             'window': WINDOW, 'features': list(FEATURES), 'output_scale_s': SCALE_S,
             'min_interval_s': MIN_S, 'max_interval_s': MAX_S, 'epochs': epochs, 'lr': lr,
             'batch_size': batch_size, 'seed': seed, 'val_fraction': val_fraction,
+            'per_type': per_type,
             'metrics': metrics, 'data_criterion': data_meta['criterion'],
             'data_seed': data_meta['seed'], 'data_shard_key': data_meta['shard_key'],
             'atcnn_sha256': data_meta['atcnn_sha256'], 'git_commit': git_commit(),
@@ -159,8 +170,8 @@ rnn_dataset`). Numpy inference: `hlwnet_ros.learning.rnn_inference`; policy `rnn
 - labels: the MSNN label dataset `hlwnet dataset msnn --criterion {meta['data_criterion']}`,
   seed {meta['data_seed']}, shard key `{meta['data_shard_key']}`, ATCNN sha256
   `{meta['atcnn_sha256']}`; scenario hash `{meta['scenario_hash']}`
-- split: {meta['val_fraction']} of the traces for validation; {m['n_train']} training and
-  {m['n_val']} validation samples
+- samples: {meta.get('per_type') or 'all'} per AP type; {meta['val_fraction']} of the traces
+  for validation: {m['n_train']} training and {m['n_val']} validation samples
 
 ## Training
 
@@ -198,14 +209,17 @@ def main(argv=None) -> int:
     p.add_argument('--lr', type=float, default=1e-3, help='Adam learning rate (1e-3)')
     p.add_argument('--batch-size', type=int, default=100, help='batch size (100)')
     p.add_argument('--seed', type=int, default=0, help='training seed (default 0)')
+    p.add_argument('--per-type', type=int, metavar='N',
+                   help='use only the first N samples of each AP type (default: all)')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
     try:
-        if args.epochs < 1 or args.lr <= 0 or args.batch_size < 2:
-            raise ConfigError('--epochs must be >= 1, --lr > 0 and --batch-size >= 2')
+        if args.epochs < 1 or args.lr <= 0 or args.batch_size < 2 or (args.per_type or 1) < 1:
+            raise ConfigError('--epochs must be >= 1, --lr > 0, --batch-size >= 2 and '
+                              '--per-type >= 1')
         meta = train_and_export(args.data, args.out, epochs=args.epochs, lr=args.lr,
                                 batch_size=args.batch_size, seed=args.seed,
-                                progress=not args.no_progress)
+                                per_type=args.per_type, progress=not args.no_progress)
     except HlwnetError as err:
         print(f'train_rnn: error: {err}', file=sys.stderr)
         return err.exit_code

@@ -25,6 +25,13 @@ SPDP_INTERVAL = '5s'
 INITIAL_LOCATOR_PRUNE_DELAY = '300s'
 """How long an unanswered peer address is kept (Cyclone's default is 30 s)."""
 
+LOOPBACK_MAX_MESSAGE = '65000B'
+"""UDP datagram size on loopback (Cyclone's default is 14720 B): a 50-UE snapshot (14 KB)
+then goes as one datagram to each reader instead of eleven fragments."""
+
+LOOPBACK_FRAGMENT = '62000B'
+"""Fragment size on loopback (Cyclone's default is 1344 B, sized for Ethernet)."""
+
 PEERS_ENV = 'HLWNET_DDS_PEERS'
 URI_ENV = 'CYCLONEDDS_URI'
 
@@ -43,9 +50,17 @@ def participant_limit_for(domain: int) -> int:
 
 
 def loopback_xml(domain: int = 0) -> str:
-    """Cyclone XML for loopback-only discovery on ``domain``."""
+    """Cyclone XML for loopback-only discovery on ``domain``.
+
+    Loopback's 64 KiB MTU allows large datagrams (:data:`LOOPBACK_MAX_MESSAGE`), and one
+    receive thread serves a process better than several when ~70 processes share 2 cores
+    (together about 25 % less CPU per lockstep step for a 20-UE graph).
+    """
+    sizes = (f'<MaxMessageSize>{LOOPBACK_MAX_MESSAGE}</MaxMessageSize>'
+             f'<FragmentSize>{LOOPBACK_FRAGMENT}</FragmentSize>')
     return _xml(['127.0.0.1'], interface='127.0.0.1',
-                max_participants=participant_limit_for(domain))
+                max_participants=participant_limit_for(domain), general=sizes,
+                internal='<MultipleReceiveThreads>false</MultipleReceiveThreads>')
 
 
 def peers_xml(peers, domain: int = 0) -> str:
@@ -53,18 +68,20 @@ def peers_xml(peers, domain: int = 0) -> str:
     return _xml(peers, interface=None, max_participants=participant_limit_for(domain))
 
 
-def _xml(peers, interface, max_participants):
+def _xml(peers, interface, max_participants, general='', internal=''):
     iface = (f'<Interfaces><NetworkInterface address="{interface}"/></Interfaces>'
              if interface else '')
     peer_list = ''.join(f'<Peer address="{p}"/>' for p in peers)
     return ('<CycloneDDS><Domain id="any">'
-            f'<General>{iface}<AllowMulticast>false</AllowMulticast></General>'
+            f'<General>{iface}<AllowMulticast>false</AllowMulticast>{general}</General>'
             '<Discovery><ParticipantIndex>auto</ParticipantIndex>'
             f'<MaxAutoParticipantIndex>{max_participants}</MaxAutoParticipantIndex>'
             f'<Peers>{peer_list}</Peers>'
             f'<SPDPInterval>{SPDP_INTERVAL}</SPDPInterval>'
             f'<InitialLocatorPruneDelay>{INITIAL_LOCATOR_PRUNE_DELAY}</InitialLocatorPruneDelay>'
-            '</Discovery></Domain></CycloneDDS>')
+            '</Discovery>'
+            + (f'<Internal>{internal}</Internal>' if internal else '')
+            + '</Domain></CycloneDDS>')
 
 
 def parse_peers(text: str):

@@ -110,7 +110,9 @@ class GraphCache:
                 (n.node_name, n.node_namespace) for n in msg.node_entities_info_seq]
             for n in msg.node_entities_info_seq:
                 for g in list(n.reader_gid_seq) + list(n.writer_gid_seq):
-                    self._owner[bytes(g.data)] = (n.node_name, n.node_namespace)
+                    owners = self._owner.setdefault(bytes(g.data), [])
+                    if (n.node_name, n.node_namespace) not in owners:
+                        owners.append((n.node_name, n.node_namespace))
 
     @staticmethod
     def _take_endpoints(reader, table):
@@ -156,13 +158,14 @@ class GraphCache:
         self.refresh()
         table = self.writers if writers else self.readers
         out = []
-        unknown = ('_NODE_NAME_UNKNOWN_', '_NODE_NAMESPACE_UNKNOWN_')
+        unknown = [('_NODE_NAME_UNKNOWN_', '_NODE_NAMESPACE_UNKNOWN_')]
         for gid, (topic, dds_type, _, endpoint_qos) in table.items():
             if topic != dds_topic:
                 continue
-            name, namespace = self._owner.get(gid, unknown)
-            out.append({'node_name': name, 'node_namespace': namespace,
-                        'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos)})
+            # one shared endpoint (a process's /clock reader) may serve several nodes
+            for name, namespace in self._owner.get(gid) or unknown:
+                out.append({'node_name': name, 'node_namespace': namespace,
+                            'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos)})
         return out
 
 

@@ -78,7 +78,8 @@ class MessageBase:
                            f'(header {bytes(data[:4]).hex()})')
         try:
             msg, _ = cls._des(data, offset)
-        except (struct.error, IndexError) as exc:
+        except (struct.error, IndexError, ValueError) as exc:
+            # ValueError covers UnicodeDecodeError (bad UTF-8 in a string) and bad array sizes
             raise CdrError(f'{cls.__msgtype__}: truncated or malformed CDR ({exc})') from None
         return msg
 

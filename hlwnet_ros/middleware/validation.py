@@ -46,8 +46,37 @@ def message_type_name(msg) -> str:
     return f'{type(msg).__module__.split(".")[0]}/msg/{type(msg).__name__}'
 
 
-def _fields(msg):
-    return list(msg.get_fields_and_field_types())
+class _Plan:
+    """What to check in the messages of one class (worked out once, from the first one)."""
+
+    def __init__(self, msg):
+        fields = tuple(msg.get_fields_and_field_types())
+        self.type_name = message_type_name(msg)
+        self.dims = tuple(n for n in ('n_ues', 'n_aps') if n in fields)
+        self.sizes = tuple(SIZE_RULES.get(self.type_name, {}).items())
+        self.float_scalars = tuple(n for n in fields if isinstance(getattr(msg, n), float))
+        self.float_arrays = tuple(n for n in fields if _is_float_array(getattr(msg, n)))
+        self.ids = tuple((n, kind) for n in fields for kind, names in _ID_RULES if n in names)
+
+
+def _is_float_array(value) -> bool:
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind == 'f'
+    return type(value).__name__ == 'array' and getattr(value, 'typecode', '') in 'fd'
+
+
+_ID_RULES = (('ue', UE_ID_FIELDS), ('ap', AP_ID_FIELDS), ('host', HOST_FIELDS),
+             ('hosts', HOST_ARRAYS), ('ues', UE_ARRAYS))
+_PLANS = {}
+"""Message class -> :class:`_Plan` (building the field lists per message cost more than the
+checks themselves)."""
+
+
+def _plan(msg) -> _Plan:
+    plan = _PLANS.get(type(msg))
+    if plan is None:
+        plan = _PLANS[type(msg)] = _Plan(msg)
+    return plan
 
 
 def check_message(msg, *, n_ues=None, n_aps=None):
@@ -58,11 +87,11 @@ def check_message(msg, *, n_ues=None, n_aps=None):
         n_ues: the run's number of UEs, when known (then sizes and ids must agree with it).
         n_aps: the run's number of APs, when known.
     """
-    fields = _fields(msg)
+    plan = _plan(msg)
     for check in (_check_dims, _check_sizes, _check_finite, _check_ids):
-        reason = check(msg, fields, n_ues, n_aps)
+        reason = check(msg, plan, n_ues, n_aps)
         if reason:
-            return f'{message_type_name(msg)}: {reason}'
+            return f'{plan.type_name}: {reason}'
     return None
 
 
@@ -71,15 +100,16 @@ def message_validator(n_ues=None, n_aps=None):
     return lambda msg: check_message(msg, n_ues=n_ues, n_aps=n_aps)
 
 
-def _check_dims(msg, fields, n_ues, n_aps):
-    for name, want in (('n_ues', n_ues), ('n_aps', n_aps)):
-        if want is not None and name in fields and getattr(msg, name) != want:
+def _check_dims(msg, plan, n_ues, n_aps):
+    for name in plan.dims:
+        want = n_ues if name == 'n_ues' else n_aps
+        if want is not None and getattr(msg, name) != want:
             return f'{name} = {getattr(msg, name)}, expected {want}'
     return None
 
 
-def _check_sizes(msg, fields, n_ues, n_aps):
-    for name, dims in SIZE_RULES.get(message_type_name(msg), {}).items():
+def _check_sizes(msg, plan, n_ues, n_aps):
+    for name, dims in plan.sizes:
         want = math.prod(getattr(msg, d) if isinstance(d, str) else d for d in dims)
         got = len(getattr(msg, name))
         if got != want:
@@ -87,35 +117,34 @@ def _check_sizes(msg, fields, n_ues, n_aps):
     return None
 
 
-def _check_finite(msg, fields, n_ues, n_aps):
-    for name in fields:
+def _check_finite(msg, plan, n_ues, n_aps):
+    for name in plan.float_scalars:
         value = getattr(msg, name)
-        if isinstance(value, float):
-            if not math.isfinite(value):
-                return f'{name} is {value}'
-        elif isinstance(value, np.ndarray) and value.dtype.kind == 'f' or \
-                type(value).__name__ == 'array' and getattr(value, 'typecode', '') in 'fd':
-            arr = np.asarray(value, dtype=float)
+        if not math.isfinite(value):
+            return f'{name} is {value}'
+    for name in plan.float_arrays:
+        arr = np.asarray(getattr(msg, name), dtype=float)
+        if arr.size and not np.isfinite(arr.sum()):  # one pass; find the index only if bad
             finite = np.isfinite(arr)
-            if arr.size and not finite.all():
+            if not finite.all():
                 return f'{name} holds a non-finite value at index {int(np.argmin(finite))}'
     return None
 
 
-def _check_ids(msg, fields, n_ues, n_aps):
-    for name in fields:
+def _check_ids(msg, plan, n_ues, n_aps):
+    for name, kind in plan.ids:
         value = getattr(msg, name)
-        if n_ues is not None and name in UE_ID_FIELDS and not 0 <= value < n_ues:
+        if kind == 'ue' and n_ues is not None and not 0 <= value < n_ues:
             return f'{name} = {value} is not a UE id in [0, {n_ues})'
-        if n_aps is not None and name in AP_ID_FIELDS and not 0 <= value < n_aps:
+        if kind == 'ap' and n_aps is not None and not 0 <= value < n_aps:
             return f'{name} = {value} is not an AP id in [0, {n_aps})'
-        if n_aps is not None and name in HOST_FIELDS and not -1 <= value < n_aps:
+        if kind == 'host' and n_aps is not None and not -1 <= value < n_aps:
             return f'{name} = {value} is not an AP id in [-1, {n_aps})'
-        if n_aps is not None and name in HOST_ARRAYS and len(value):
+        if kind == 'hosts' and n_aps is not None and len(value):
             arr = np.asarray(value)
             if arr.min() < -1 or arr.max() >= n_aps:
                 return f'{name} holds an AP id outside [-1, {n_aps})'
-        if n_ues is not None and name in UE_ARRAYS and len(value):
+        if kind == 'ues' and n_ues is not None and len(value):
             arr = np.asarray(value)
             if arr.min() < 0 or arr.max() >= n_ues:
                 return f'{name} holds a UE id outside [0, {n_ues})'

@@ -55,8 +55,10 @@ class AccessPoint(GraphNodeMixin, Node):
         self.create_service(release, topics.release_service(self.ap_id), self.on_release)
         self.create_service(self.srv_type(topics.INTERVAL_TYPE),
                             topics.interval_service(self.ap_id), self.on_interval)
+        from hlwnet_ros.middleware.validation import message_validator
         self.create_subscription(topics.TYPES[topics.UES_DONE], topics.UES_DONE,
-                                 self.on_ues_done, topics.QOS[topics.UES_DONE])
+                                 self.on_ues_done, topics.QOS[topics.UES_DONE],
+                                 validate=message_validator(params.n_ues, params.n_aps))
         self.pf = params.scenario.allocation == 'pf'
         if self.pf:  # proportional fairness needs this step's capacities and rates
             self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])

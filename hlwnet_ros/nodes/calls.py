@@ -3,10 +3,21 @@
 A UE agent talks to a few of the 17 APs only, so its clients are created on first use
 (creating 51 per agent up front would add thousands of endpoints to discovery). A call
 then waits, without blocking the loop, until the server is matched, and gives up after a
-timeout; :meth:`ServiceCalls.poll` (run from the node's ``tick``) drives both.
+timeout; a call to a server that was matched before and has gone fails at once (a lost AP
+must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
+drives the waits and timeouts.
 """
 
 import time
+
+
+class _Call:
+    """One call: where it goes, what it sends, what to do with the answer."""
+
+    def __init__(self, name, client, request, on_done, deadline):
+        self.name, self.client, self.request = name, client, request
+        self.on_done, self.deadline = on_done, deadline
+        self.future = None
 
 
 class ServiceCalls:
@@ -23,6 +34,7 @@ class ServiceCalls:
         self._clients = {}
         self._waiting = []
         self._in_flight = []
+        self._seen_ready = set()
         self.timeouts = 0
         """Calls given up."""
 
@@ -35,52 +47,61 @@ class ServiceCalls:
     def call(self, srv_type, name, request, on_done) -> None:
         """Send ``request`` once ``name`` is matched; ``on_done(response or None)`` later.
 
-        ``None`` means the call timed out (no server, or no reply in time).
+        ``None`` means the call failed: no server in time, no reply in time, or the server
+        went away.
         """
-        entry = [self.client(srv_type, name), request, on_done,
-                 time.monotonic() + self.timeout_s, None]
-        if entry[0].service_is_ready():
-            self._send(entry)
+        call = _Call(name, self.client(srv_type, name), request, on_done,
+                     time.monotonic() + self.timeout_s)
+        if self._ready(call):
+            self._send(call)
+        elif name in self._seen_ready:
+            self._give_up(call)
         else:
-            self._waiting.append(entry)
+            self._waiting.append(call)
 
-    def _send(self, entry):
-        client, request = entry[0], entry[1]
-        future = client.call_async(request)
-        entry[4] = future
-        self._in_flight.append(entry)
-        future.add_done_callback(lambda f: self._finish(entry, f))
+    def _ready(self, call) -> bool:
+        if call.client.service_is_ready():
+            self._seen_ready.add(call.name)
+            return True
+        return False
 
-    def _finish(self, entry, future):
-        if entry not in self._in_flight:
-            return  # already timed out
-        self._in_flight.remove(entry)
+    def _send(self, call) -> None:
+        call.future = call.client.call_async(call.request)
+        self._in_flight.append(call)
+        call.future.add_done_callback(lambda f: self._finish(call, f))
+
+    def _finish(self, call, future) -> None:
+        if call not in self._in_flight:
+            return  # already given up
+        self._in_flight.remove(call)
         try:
             response = future.result()
         except Exception:  # noqa: BLE001 - a failed call reads as no answer
             response = None
-        entry[2](response)
+        call.on_done(response)
 
     def poll(self) -> None:
-        """Send calls whose server became ready; time out the late ones."""
+        """Send calls whose server became ready; give up late ones and orphaned ones."""
         now = time.monotonic()
         waiting, self._waiting = self._waiting, []
-        for entry in waiting:
-            if entry[0].service_is_ready():
-                self._send(entry)
-            elif now > entry[3]:
-                self._give_up(entry)
+        for call in waiting:
+            if self._ready(call):
+                self._send(call)
+            elif now > call.deadline:
+                self._give_up(call)
             else:
-                self._waiting.append(entry)
-        for entry in list(self._in_flight):
-            if now > entry[3] and not entry[4].done():
-                self._in_flight.remove(entry)
-                entry[0].remove_pending_request(entry[4])
-                self._give_up(entry)
+                self._waiting.append(call)
+        for call in list(self._in_flight):
+            if call.future.done():
+                continue
+            if now > call.deadline or not call.client.service_is_ready():
+                self._in_flight.remove(call)
+                call.client.remove_pending_request(call.future)
+                self._give_up(call)
 
-    def _give_up(self, entry):
+    def _give_up(self, call) -> None:
         self.timeouts += 1
-        entry[2](None)
+        call.on_done(None)
 
     @property
     def busy(self) -> bool:

@@ -112,6 +112,26 @@ def observation(step: int, time_s: float, rows, association, capacity_fn) -> Obs
                        velocities=np.array([r.velocity for r in rows], dtype=float))
 
 
+def own_row_observation(step: int, time_s: float, channel, n_ues: int) -> Observation:
+    """An observation holding only one UE's row, from its ``ChannelState`` (others zero).
+
+    For the policies that read nothing but the deciding UE's own row (SSS, SSS-TTT).
+    """
+    k, n_aps = int(channel.ue_id), int(channel.n_aps)
+    sinr, cap = np.zeros((n_ues, n_aps)), np.zeros((n_ues, n_aps))
+    sinr[k], cap[k] = channel.sinr_db, channel.capacity_mbps
+    rates = np.ones(n_ues)
+    rates[k] = channel.rate_mbps
+    positions, velocities = np.zeros((n_ues, 2)), np.zeros((n_ues, 2))
+    positions[k] = channel.x_m, channel.y_m
+    velocities[k] = channel.vx_mps, channel.vy_mps
+    hosts = np.full(n_ues, -1, dtype=np.int64)
+    hosts[k] = channel.host_ap
+    return Observation(step=step, time_s=time_s, sinr_db=sinr, capacity_mbps=cap,
+                       rates_mbps=rates, association=hosts, positions=positions,
+                       velocities=velocities)
+
+
 def state_observation(state: NetworkState) -> Observation:
     """The ``oracle`` observation of a received snapshot (copies, as the engine's builder)."""
     return Observation(step=state.step, time_s=state.time_s, sinr_db=state.sinr_db.copy(),
@@ -145,7 +165,7 @@ def decode(msg_type, data, logger, *, n_ues=None, n_aps=None):
             from rclpy.serialization import deserialize_message
             msg = deserialize_message(bytes(data), msg_type)
     except (CdrError, ValueError, TypeError) as exc:
-        logger.warn(f'dropped a malformed {msg_type.__msgtype__}: {exc}',
+        logger.warn(f'dropped a malformed {getattr(msg_type, "__msgtype__", msg_type)}: {exc}',
                     throttle_duration_sec=1.0)
         return None
     reason = check_message(msg, n_ues=n_ues, n_aps=n_aps)

@@ -6,7 +6,8 @@ computes the metrics as the engine does (:mod:`.live_metrics`). Every ``publish_
 steps, and once at the end (``is_final``), it publishes ``/hlwnet/metrics``. When every
 step's throughput has arrived, with every feedback and handover event it implies (or
 ``finish_timeout_s`` after the last step), it writes ``<output_dir>/summary.json`` with the
-keys of ``hlwnet simulate``'s JSON plus a ``graph`` section, and exits.
+keys of ``hlwnet simulate``'s JSON plus a ``graph`` section (``complete`` says whether
+everything arrived), and exits with code 0.
 
 Recording hook: every received message also goes to each sink added with
 :meth:`MetricsRecorder.add_sink` as ``sink.write(topic, msg, receive_ns)``; sinks are
@@ -27,7 +28,6 @@ from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 
 SUMMARY_FILE = 'summary.json'
-EXIT_INCOMPLETE = 1
 
 
 class MetricsRecorder(GraphNodeMixin, Node):
@@ -57,6 +57,10 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.metrics_pub = self.create_publisher(self._metrics_type, topics.METRICS,
                                                  topics.QOS[topics.METRICS])
         self._subscribe()
+        self._bag = None
+        if self.output_dir:
+            from hlwnet_ros.bags.graph_recording import record_graph
+            self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps)
         self.get_logger().info(f'recording {params.n_ues} UEs, {self.cfg.n_steps} steps')
 
     def _subscribe(self) -> None:
@@ -185,6 +189,8 @@ class MetricsRecorder(GraphNodeMixin, Node):
             'live': live.running_summary(), 'handover_events': live.events,
             'association_changes': live.association_changes,
         }
+        if self._bag is not None and self._bag.report is not None:
+            self.summary.update(self._bag.report)
         if self.output_dir:
             os.makedirs(self.output_dir, exist_ok=True)
             path = os.path.join(self.output_dir, SUMMARY_FILE)
@@ -196,7 +202,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
             f'run recorded ({"complete" if complete else "INCOMPLETE: " + "; ".join(missing)})'
             f': throughput {self.summary["throughput_mbps"]:.2f} Mbps')
         time.sleep(0.2)  # let the reliable writer deliver the final Metrics
-        self.exit_code = 0 if complete else EXIT_INCOMPLETE
+        self.exit_code = 0  # an incomplete record is in the summary; the run may be degraded
 
     def _publish_metrics(self, step: int, final: bool) -> None:
         values = self.live.running_summary()

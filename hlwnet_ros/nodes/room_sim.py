@@ -52,6 +52,10 @@ class RoomSim(GraphNodeMixin, Node):
             'start_timeout_s', 120.0, 'seconds to wait for the graph before step 0').value
         self.linger_s = self.declare_parameter(
             'linger_s', 1.0, 'seconds to keep delivering after the last step').value
+        self.start_delay_s = self.declare_parameter(
+            'start_delay_s', 0.0, 'seconds to hold step 0 once the graph is matched '
+            '(a window for checks)').value
+        self._matched_at = None
         self.cfg = params.run_config()
         self.runner = GraphTrialRunner(self.cfg, self.cfg.seed)
         self.controlled = uses_controller(params.policy)
@@ -60,6 +64,8 @@ class RoomSim(GraphNodeMixin, Node):
         self._created = time.monotonic()
         self._finish_at = None
         self._wall = {'first_step': None, 'last_step': None}
+        self._step_wall_s = []
+        self._step_started = 0.0
         self._make_endpoints()
         self._publish_topology()
         self.get_logger().info(f'{params.n_ues} UEs, {params.n_aps} APs, {params.policy}, '
@@ -176,6 +182,9 @@ class RoomSim(GraphNodeMixin, Node):
     def _start(self) -> None:
         missing = self.unmatched()
         if not missing:
+            self._matched_at = self._matched_at or time.monotonic()
+            if time.monotonic() - self._matched_at < self.start_delay_s:
+                return
             self._wall['first_step'] = time.monotonic()
             self._begin_step()
             return
@@ -191,6 +200,7 @@ class RoomSim(GraphNodeMixin, Node):
         state = runner.world.state()
         hosts = runner.association.hosts.copy()
         now = self.stamp_of(n)
+        self._step_started = time.perf_counter()
         self.clock_pub.publish(self._clock_type(clock=now))
         self.pubs[topics.SNAPSHOT].publish(snapshot_msg(self._types[topics.SNAPSHOT], state,
                                                         hosts, now))
@@ -235,6 +245,7 @@ class RoomSim(GraphNodeMixin, Node):
         states = {int(m.ap_id): m for m in self.barrier.payloads('ap_state').values()}
         hosts, shares = ap_view(states, self.params.n_ues)
         n = runner.step_with(self._decisions, hosts, shares)
+        self._step_wall_s.append(time.perf_counter() - self._step_started)
         thr = runner.last_throughput
         self.pubs[topics.THROUGHPUT].publish(self._types[topics.THROUGHPUT](
             stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=thr,
@@ -268,6 +279,7 @@ class RoomSim(GraphNodeMixin, Node):
             'steps_served': runner.steps_served, 'n_steps': runner.n_steps,
             'lockstep_wall_s': wall,
             'steps_per_s': runner.steps_served / wall if wall > 0 else None,
+            'step_wall_us': _spread(self._step_wall_s),
             'lost': dict(self.barrier.lost),
             'association_mismatches': runner.association_mismatches,
             'effect_mismatches': runner.effect_mismatches,
@@ -276,6 +288,14 @@ class RoomSim(GraphNodeMixin, Node):
             'throughput_mbps': result.throughput_mbps,
             'handovers': {'hho': result.hho, 'vho': result.vho},
         }
+
+
+def _spread(seconds) -> dict:
+    """Median, min and max of step durations, microseconds (None when there are none)."""
+    if not seconds:
+        return {'median': None, 'min': None, 'max': None}
+    us = np.asarray(seconds) * 1e6
+    return {'median': float(np.median(us)), 'min': float(us.min()), 'max': float(us.max())}
 
 
 main = main_for(RoomSim, 'room_sim')

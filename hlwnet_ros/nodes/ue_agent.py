@@ -27,8 +27,8 @@ from hlwnet_ros.middleware import Node
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.calls import ServiceCalls
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
-from hlwnet_ros.nodes.conversions import (NetworkState, channel_row, decode, feedback_row,
-                                          observation, raw_step, snapshot_state,
+from hlwnet_ros.nodes.conversions import (NetworkState, decode, feedback_row, observation,
+                                          own_row_observation, raw_step, snapshot_state,
                                           state_observation)
 from hlwnet_ros.nodes.deciders import make_decider, uses_controller
 from hlwnet_ros.nodes.handover import HandoverSignalling
@@ -237,12 +237,7 @@ class UeAgent(GraphNodeMixin, Node):
 
     def _own_row_observation(self, n, channel):
         """Only this UE's row is known (policies that need no more read no more)."""
-        rows = [channel_row(channel) if j == self.ue else _zero_row(self.params.n_aps)
-                for j in range(self.params.n_ues)]
-        hosts = np.full(self.params.n_ues, -1)
-        hosts[self.ue] = channel.host_ap
-        return observation(n, n * self.params.step_s, rows, hosts,
-                           lambda s: capacity_mbps(s, self.params.scenario))
+        return own_row_observation(n, n * self.params.step_s, channel, self.params.n_ues)
 
     def _state(self, n: int):
         """The network of step ``n`` from the first well-formed snapshot received (or None)."""
@@ -328,11 +323,6 @@ def _state_row(state: NetworkState, j: int):
     from hlwnet_ros.nodes.conversions import UeRow
     return UeRow(state.sinr_db[j], float(state.rates_mbps[j]), tuple(state.positions[j]),
                  tuple(state.velocities[j]))
-
-
-def _zero_row(n_aps: int):
-    from hlwnet_ros.nodes.conversions import UeRow
-    return UeRow(np.zeros(n_aps), 1.0, (0.0, 0.0), (0.0, 0.0))
 
 
 main = main_for(UeAgent, 'ue_agent')

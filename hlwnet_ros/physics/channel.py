@@ -38,6 +38,9 @@ class Channel:
         self.mode = mode
         self.map: Optional[sinr_map_module.SinrMap] = sinr_map
         self.model: Optional[SinrModel] = model
+        # capacity is a function of the cell's SINR only: look it up too, as the engine
+        # asks for both at every step
+        self._capacity_map = None if sinr_map is None else capacity_mbps(sinr_map.sinr_db, sc)
 
     @property
     def n_aps(self) -> int:
@@ -53,7 +56,15 @@ class Channel:
 
     def capacity_mbps(self, xy) -> np.ndarray:
         """(N, A) link capacity in Mbps at (N, 2) positions."""
-        return capacity_mbps(self.sinr_db(xy), self.scenario)
+        return self.sinr_and_capacity(xy)[1]
+
+    def sinr_and_capacity(self, xy) -> tuple:
+        """``(sinr_db, capacity_mbps)``, both (N, A), at (N, 2) positions (one lookup)."""
+        if self.mode == 'map':
+            ix, iy = self.map.cell_index(xy)
+            return self.map.sinr_db[ix, iy], self._capacity_map[ix, iy]
+        sinr = self.sinr_db(xy)
+        return sinr, capacity_mbps(sinr, self.scenario)
 
 
 def make_channel(sc: Scenario, cache_dir: str = None, mode: str = None) -> Channel:

@@ -16,7 +16,7 @@ from hlwnet_ros.policies.base import Decision, Observation, Policy
 #: ``runtime_ATCNN``), seconds.
 JI2024_ATCNN_RUNTIME_S = 0.002
 #: Below this fraction of the UEs, deciding them one by one beats the batched pass.
-SINGLE_FRACTION = 0.1
+SINGLE_FRACTION = 0.05
 
 
 def load_atcnn(ctx):

@@ -3,7 +3,7 @@
 The paper's Fig. 12 baseline: as MS-ATCNN (each UE at its own update instants gets its
 host from ATCNN), but the next interval comes from a recurrent network over the UE's last
 10 steps of [SINR to the new host, movement angle, speed] (:mod:`hlwnet_ros.learning.
-rnn_dataset`, reconstructed from the UE's current state), one model for every AP type.
+rnn_inference`, reconstructed from the UE's current state), one model for every AP type.
 Each UE's hidden state is carried from one of its decisions to the next, as the authors'
 inference carried it (their one state shared by all UEs is kept per UE here); option
 ``rnn_carry_hidden=false`` starts every window from zero, as in training.
@@ -14,8 +14,7 @@ Options: ``rnn_model`` (file, default the shipped ``rnn_<scenario>.npz``), ``atc
 
 import numpy as np
 
-from hlwnet_ros.learning.rnn_dataset import window_features
-from hlwnet_ros.learning.rnn_inference import RnnModel
+from hlwnet_ros.learning.rnn_inference import RnnModel, window_features
 from hlwnet_ros.physics.channel import make_channel
 from hlwnet_ros.physics.geometry import ap_positions
 from hlwnet_ros.policies.atcnn import atcnn_hosts, check_atcnn_ues, load_atcnn

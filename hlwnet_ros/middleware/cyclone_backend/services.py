@@ -55,6 +55,20 @@ def _user_data_value(endpoint, key):
     return None
 
 
+def _matched_subscriptions(writer) -> list:
+    """Instance handles of a writer's matched readers.
+
+    cyclonedds-python 11 sizes its buffer with one call and fills it with a second; a
+    reader that matches in between makes it raise IndexError, so retry.
+    """
+    for _ in range(10):
+        try:
+            return writer.get_matched_subscriptions()
+        except IndexError:
+            continue
+    return []
+
+
 class _Endpoints:
     """The request and reply DDS entities of one service or client."""
 
@@ -143,7 +157,7 @@ class Service:
         client = self._client_of[publication]
         if client is None or client in self._ready_clients:
             return True  # a client without clientid: assume all is well (as rmw does)
-        for handle in self._io.writer.get_matched_subscriptions():
+        for handle in _matched_subscriptions(self._io.writer):
             endpoint = self._io.writer.get_matched_subscription_data(handle)
             found = _user_data_value(endpoint, 'clientid')
             if found is not None:

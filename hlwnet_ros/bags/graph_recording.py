@@ -1,0 +1,67 @@
+"""Make the graph's ``metrics_recorder`` write the whole run into a bag.
+
+:func:`record_graph` is the one call the recorder node (or whoever builds it) needs: it
+opens a :class:`~.writer.BagRecorder` in the run's output folder, adds a
+:class:`~.sink.BagSink` to the recorder (the topics it follows already: topology,
+throughput, snapshot, feedback, assignments, handover events, step reports, AP states),
+subscribes raw (keep-all) to the rest of the graph's topics (``/clock``, every
+``/ue_<k>/channel_state``, ``/hlwnet/ues_done``, ``/hlwnet/metrics``) and taps the request
+and reply topics of every AP service (:class:`~.service_tap.ServiceTap`, Cyclone DDS
+backend). The node's ``close`` of its sinks then finalises the bag; put
+``sink.report`` (counts and lost messages) into ``summary.json``.
+"""
+
+from hlwnet_ros.bags.sink import BagSink
+from hlwnet_ros.bags.writer import BagRecorder
+
+
+def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) -> BagSink:
+    """Record the run the recorder ``node`` follows into the bag folder ``path``.
+
+    Args:
+        node: the ``MetricsRecorder`` node (has ``add_sink``).
+        path: bag folder (the run's output folder is fine).
+        n_ues: UEs of the run.
+        n_aps: APs of the run.
+        services: also tap every AP's services (Cyclone DDS backend only).
+        **recorder_options: passed to :class:`~.writer.BagRecorder`.
+
+    Returns:
+        The sink (``sink.report`` after the node closed it).
+    """
+    from hlwnet_ros.nodes import topics as t
+    qos = dict(t.QOS)
+    qos.update({t.channel_state(k): t.CHANNEL_STATE_QOS for k in range(n_ues)})
+    qos.update({t.ap_state(a): t.AP_STATE_QOS for a in range(n_aps)})
+    rec = BagRecorder(path, **recorder_options)
+    sink = BagSink(rec, qos_of=qos.get)
+    node.add_sink(sink)
+    raw = {t.CLOCK: t.CLOCK_TYPE, t.UES_DONE: t.TYPES[t.UES_DONE],
+           t.METRICS: t.TYPES[t.METRICS]}
+    raw.update({t.channel_state(k): t.CHANNEL_STATE_TYPE for k in range(n_ues)})
+    for topic, typename in raw.items():
+        rec.add_topic(topic, typename, qos.get(topic))
+        reader_qos = qos[t.CLOCK] if topic == t.CLOCK else t.RECORDER_QOS
+        node.create_subscription(typename, topic, _writer(rec, topic), reader_qos, raw=True)
+    if services:
+        _tap_services(node, rec, n_aps, t)
+    return sink
+
+
+def _writer(rec, topic):
+    def write(data):
+        if not rec.closed:
+            rec.write(topic, data)
+    return write
+
+
+def _tap_services(node, rec, n_aps, t):
+    from hlwnet_ros.bags.service_tap import ServiceTap
+    taps = []
+    for a in range(n_aps):
+        for name, srv in ((t.admit_service(a), t.ADMIT_TYPE),
+                          (t.release_service(a), t.RELEASE_TYPE),
+                          (t.interval_service(a), t.INTERVAL_TYPE)):
+            req, rep = rec.add_service(name, srv)
+            taps.append(ServiceTap(node, srv, name, _writer(rec, req), _writer(rec, rep)))
+    node._hlwnet_service_taps = taps  # readers live as long as the node
