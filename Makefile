@@ -19,7 +19,7 @@ TEST_CACHE_DIR := $(CURDIR)/.cache/hlwnet
 
 PYTEST_ARGS ?= -q
 
-.PHONY: help venv train-venv test demo lint clean distclean
+.PHONY: help venv train-venv test demo lint models clean distclean
 
 help:
 	@echo 'make demo        set up .venv, then run a 20-UE, 5 s game-theory simulation'
@@ -50,6 +50,23 @@ test: venv $(TRAIN_DEPS)
 demo: venv
 	rm -rf bags/demo
 	$(VENV)/bin/hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 5 --seed 1 --out bags/demo
+
+# Regenerate every shipped model from scratch (ATCNN first: the MSNN labels use it).
+models: venv train-venv
+	$(VENV)/bin/hlwnet dataset atcnn --snapshots 16000 --seed 1 --out build/atcnn_ji2024
+	$(VENV)/bin/hlwnet train atcnn --data build/atcnn_ji2024 --epochs 4 --threads 1 \
+		--out hlwnet_ros/models/atcnn_ji2024.npz --log hlwnet_ros/models/atcnn_ji2024_train
+	$(VENV)/bin/hlwnet evaluate atcnn --snapshots 2000 --seed 7 \
+		--json build/atcnn_ji2024_eval.json --card
+	for c in paper ji2024; do \
+		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --per-type 8000 --seed 1 \
+			--out build/msnn/$${c}_train && \
+		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --per-type 1000 --seed 2 \
+			--out build/msnn/$${c}_test && \
+		$(VENV)/bin/hlwnet train msnn --data build/msnn/$${c}_train --out hlwnet_ros/models && \
+		$(VENV)/bin/hlwnet evaluate msnn --data build/msnn/$${c}_test \
+			--models hlwnet_ros/models --json build/msnn/$${c}_eval.json --card || exit 1; \
+	done
 
 lint: venv
 	$(PY) -m pytest -q -m linter test

@@ -111,3 +111,14 @@ def test_inference_path_does_not_import_torch(repo_root):
     code = ('import sys; import hlwnet_ros.learning.atcnn_inference, hlwnet_ros.policies.atcnn;'
             ' assert "torch" not in sys.modules, "torch imported"')
     subprocess.run([sys.executable, '-c', code], check=True, cwd=repo_root)
+
+
+def test_subnormal_weights_are_flushed_without_changing_outputs(arrays):
+    tiny = np.finfo(np.float32).tiny
+    arrays = {k: v.copy() for k, v in arrays.items()}
+    arrays['cond0_weight'][:, ::7] = tiny / 4  # subnormal, as weight decay leaves them
+    model = AtcnnModel(arrays, {'kind': 'atcnn'})
+    assert not np.any((model.layers[0][0] != 0) & (np.abs(model.layers[0][0]) < tiny))
+    sinr, rates = _snapshot(20, seed=5)
+    np.testing.assert_allclose(model.probabilities_all(sinr, rates),
+                               torch_probabilities(arrays, mirror_all(sinr, rates)), atol=TOL)

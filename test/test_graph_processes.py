@@ -7,6 +7,7 @@ graph with 6 UEs and the 20-UE graph are compared with the engine in
 """
 
 import signal
+import sys
 
 import pytest
 
@@ -48,7 +49,7 @@ def test_the_orchestrator_names_a_node_that_never_comes_up(domain, tmp_path):
     """A process that runs but creates no node: the discovery timeout names it."""
     def silence_ue0(procs):
         ue = next(p for p in procs if p.name == 'ue_0')
-        ue.command = [ue.command[0], '-c', 'import time; time.sleep(120)']
+        ue.command = [sys.executable, '-c', 'import time; time.sleep(120)']
     outcome = run_graph(_small(), RunOptions(out_dir=str(tmp_path), discovery_timeout_s=8.0,
                                              adjust_processes=silence_ue0),
                         log=lambda t: None)

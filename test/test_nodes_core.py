@@ -14,7 +14,7 @@ import pytest
 
 from hlwnet_ros.engine.metrics import Metrics
 from hlwnet_ros.engine.world import World, trial_generators
-from hlwnet_ros.nodes.atcnn_numpy import NumpyAtcnn
+from hlwnet_ros.learning.atcnn_numpy import NumpyAtcnn
 from hlwnet_ros.nodes.barrier import PhaseBarrier
 from hlwnet_ros.nodes.conversions import (NetworkState, ap_view, own_row_observation,
                                           raw_step, snapshot_msg, snapshot_state)
@@ -54,15 +54,19 @@ def test_numpy_atcnn_decides_like_the_engine(atcnn_pair, seed, n_ues):
             assert np.allclose(probs / probs.sum(), want, atol=1e-5)
 
 
-def test_numpy_atcnn_folds_the_weights_bit_for_bit(atcnn_pair):
-    """The folded BatchNorm and the per-N slot sums equal the numba model's arrays exactly."""
+def test_numpy_atcnn_equals_the_dense_forward(atcnn_pair):
+    """The agent's folded-slot forward gives the dense mirrored forward's probabilities."""
     engine, agent = atcnn_pair
-    for (w1, b1), (w2, b2) in zip(engine.layers, agent.layers):
-        assert np.array_equal(w1, w2) and np.array_equal(b1, b2)
+    rng = np.random.default_rng(3)
     for n in (2, 7, 50):
-        folded, _ = engine._slot_weights(n)
-        assert np.array_equal(folded.reshape(agent._slot_weights(n)[0].shape),
-                              agent._slot_weights(n)[0])
+        sinr = rng.uniform(-20.0, 70.0, (n, SC.n_aps))
+        rates = rng.uniform(10.0, 500.0, n)
+        for target in (0, n - 1):
+            logits = agent.logits_one(sinr, rates, target)
+            probs = np.exp(logits - logits.max())
+            probs /= probs.sum()
+            dense = engine.dense_probabilities_one(sinr, rates, target)
+            np.testing.assert_allclose(probs, dense, atol=1e-5)
 
 
 def _msnn_files(folder):

@@ -8,7 +8,9 @@ subscribes raw (keep-all) to the rest of the graph's topics (``/clock``, every
 ``/ue_<k>/channel_state``, ``/hlwnet/ues_done``, ``/hlwnet/metrics``) and taps the request
 and reply topics of every AP service (:class:`~.service_tap.ServiceTap`, Cyclone DDS
 backend). The node's ``close`` of its sinks then finalises the bag; put
-``sink.report`` (counts and lost messages) into ``summary.json``.
+``sink.report`` (counts and lost messages) into ``summary.json``. :func:`taps_unmatched`
+says which taps have not matched their server yet (the recorder holds the run's start until
+they have, so the bag has the first replies too).
 """
 
 from hlwnet_ros.bags.sink import BagSink
@@ -65,3 +67,13 @@ def _tap_services(node, rec, n_aps, t):
             req, rep = rec.add_service(name, srv)
             taps.append(ServiceTap(node, srv, name, _writer(rec, req), _writer(rec, rep)))
     node._hlwnet_service_taps = taps  # readers live as long as the node
+
+
+def taps_unmatched(node) -> list:
+    """The tapped services whose reply tap has not matched the server's reply writer."""
+    out = []
+    for tap in getattr(node, '_hlwnet_service_taps', []):
+        reader = tap._readers[1][0]
+        if reader.get_subscription_matched_status().current_count < 1:
+            out.append(tap.service_name)
+    return out

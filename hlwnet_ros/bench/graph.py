@@ -68,6 +68,7 @@ def run(quick: bool = False, compose: bool = False) -> list:
     sim = graph.get('room_sim') or {}
     step_us = sim.get('step_wall_us') or {}
     rss = {kind: v['max_mb'] for kind, v in graph.get('rss_mb_by_kind', {}).items()}
+    latency = (outcome.summary or {}).get('signalling_latency_ms', {}).get('end_to_end', {})
     return [{
         'name': 'graph-lockstep' + ('-compose' if compose else ''), 'ues': cfg.ues,
         'median_us': step_us.get('median') or float('nan'),
@@ -81,4 +82,5 @@ def run(quick: bool = False, compose: bool = False) -> list:
         'lockstep_cpu_s_by_kind': graph.get('run_cpu_s_by_kind'),
         'target_lockstep_s': None if quick else TARGET_LOCKSTEP_S,
         'target_agent_rss_mb': TARGET_AGENT_RSS_MB,
+        'handover_e2e_p50_ms': latency.get('p50'), 'handover_e2e_p99_ms': latency.get('p99'),
     }]

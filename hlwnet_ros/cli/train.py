@@ -50,7 +50,7 @@ def add_parser(subparsers):
                         'a random order per sample, an augmentation)')
     a.add_argument('--quiet', action='store_true', help='no progress output')
     a.set_defaults(func=run_atcnn)
-    add_msnn_subcommand(kinds, 'msnn_train', 'add_train_arguments', 'run_train',
+    add_msnn_subcommand(kinds, 'train_msnn', 'add_train_arguments', 'run_train',
                         'train the per-AP-type MSNNs')
 
 

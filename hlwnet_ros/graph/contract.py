@@ -23,16 +23,19 @@ class GraphShape:
     agents_read_feedback: bool
     aps_need_snapshot: bool
     recorder: bool = True
+    bag: bool = False
+    """The recorder also records a bag (its raw readers and service taps)."""
 
     @classmethod
-    def of(cls, params, recorder: bool = True) -> 'GraphShape':
+    def of(cls, params, recorder: bool = True, bag: bool = False) -> 'GraphShape':
         """The shape of a run (a :class:`~hlwnet_ros.nodes.run_params.RunParams`)."""
         from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
         needs = getattr(AGENT_DECIDERS.get(params.policy), 'needs_network', False)
         return cls(n_ues=params.n_ues, n_aps=params.scenario.n_aps,
                    controlled=uses_controller(params.policy), agents_need_snapshot=needs,
                    agents_read_feedback=needs and params.condition_info == 'last-reported',
-                   aps_need_snapshot=params.scenario.allocation == 'pf', recorder=recorder)
+                   aps_need_snapshot=params.scenario.allocation == 'pf', recorder=recorder,
+                   bag=recorder and bag)
 
     def node_names(self) -> list:
         """Every node of the graph, fully qualified."""
@@ -97,6 +100,10 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
                _sub(T.FEEDBACK, rec), _sub(T.STEP_DONE, rec), _sub(T.HANDOVER_EVENTS, rec),
                _sub(T.SNAPSHOT, rec)]
         out += [_sub(T.ap_state(a), rec, T.AP_STATE_TYPE) for a in range(shape.n_aps)]
+        if shape.bag:  # the bag's raw readers (bags.graph_recording.record_graph)
+            out += [_sub(T.channel_state(k), rec, T.CHANNEL_STATE_TYPE)
+                    for k in range(shape.n_ues)]
+            out += [_sub(T.UES_DONE, rec), _sub(T.METRICS, rec)]
         return out + ([_sub(T.ASSIGNMENT, rec)] if shape.controlled else []) + clock
     raise ValueError(f'no such node in the graph: {node!r}')
 

@@ -100,7 +100,7 @@ def graph_shape(cfg) -> GraphShape:
                        n_ues=cfg.ues, speed_mps=cfg.speed_mps, mobility=cfg.mobility,
                        duration_s=cfg.duration_s, seed=cfg.seed,
                        condition_info=cfg.condition_info, runtime_lag=cfg.runtime_lag)
-    return GraphShape.of(params, recorder=True)
+    return GraphShape.of(params, recorder=True, bag=True)  # the recorder always writes a bag
 
 
 def _warm_map(cfg) -> None:

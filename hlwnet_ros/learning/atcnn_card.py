@@ -50,6 +50,11 @@ of the authors are used.
 |---|---|
 {table}
 
+Choices beyond the authors' code: the loss is the cross-entropy of the logits (their code
+applies a second softmax); the condition UEs of each training sample come in a random order
+(an augmentation: UE indices are arbitrary), validation and inference use index order; the
+best epoch is chosen by validation accuracy.
+
 Command:
 
 ```

@@ -12,78 +12,31 @@ products instead of ``N`` dense ``1800 x 512`` products. :meth:`AtcnnModel.dense
 is the plain dense forward the structured paths are tested against.
 """
 
-import collections
-
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
-from hlwnet_ros.errors import ModelFileError
-from hlwnet_ros.learning import model_files
-from hlwnet_ros.learning.mirror import (RATE_MAX_MBPS, SNR_MAX_DB, SNR_MIN_DB, check_ues,
-                                        mirror_input, normalise_rate, normalise_snr,
-                                        rate_divisors)
 from hlwnet_ros.learning.atcnn_kernels import (add_rows_matmul, first_layer_sums,
                                                one_target_logits)
+from hlwnet_ros.learning.atcnn_numpy import KIND, N_COND_LAYERS, AtcnnWeights
+from hlwnet_ros.learning.mirror import (RATE_MAX_MBPS, SNR_MAX_DB, SNR_MIN_DB, mirror_input,
+                                        normalise_rate, normalise_snr)
 
-KIND = 'atcnn'
-#: Condition layers of the network (Linear + BN + ReLU each).
-N_COND_LAYERS = 3
-#: How many per-N folded first-layer matrices to keep.
-G_CACHE_SIZE = 8
+__all__ = ['AtcnnModel', 'KIND', 'N_COND_LAYERS']
+
 RATE_SCALE = np.float32(np.log10(RATE_MAX_MBPS))
 
 
-def fold_batchnorm(arrays: dict) -> list:
-    """``[(W (in, out), b (out,)), ...]`` of the condition layers with BN folded in."""
-    eps = float(arrays['bn_eps'])
-    layers = []
-    for k in range(N_COND_LAYERS):
-        w = arrays[f'cond{k}_weight'].astype(np.float64)
-        scale = arrays[f'bn{k}_weight'] / np.sqrt(arrays[f'bn{k}_var'].astype(np.float64) + eps)
-        bias = (arrays[f'cond{k}_bias'] - arrays[f'bn{k}_mean']) * scale + arrays[f'bn{k}_bias']
-        layers.append((np.ascontiguousarray((w * scale[:, None]).T, dtype=np.float32),
-                       bias.astype(np.float32)))
-    return layers
+class AtcnnModel(AtcnnWeights):
+    """A trained ATCNN: host-AP decisions from SINR (dB) and data rates (Mbps).
 
+    Load it with :meth:`AtcnnModel.load` (inherited: the file checks and weight folding live
+    in :class:`~hlwnet_ros.learning.atcnn_numpy.AtcnnWeights`).
+    """
 
-class AtcnnModel:
-    """A trained ATCNN: host-AP decisions from SINR (dB) and data rates (Mbps)."""
-
-    def __init__(self, arrays: dict, meta: dict, path=None):
-        self.meta, self.path = meta, path
-        self.n_aps = arrays['combiner_weight'].shape[0]
-        self.user_dim = self.n_aps + 1
-        self.n_slots = arrays['cond0_weight'].shape[1] // self.user_dim
-        self.layers = fold_batchnorm(arrays)
-        w1 = self.layers[0][0]
-        self.w_slots = w1.reshape(self.n_slots, self.user_dim, -1)
-        self.w_target = np.ascontiguousarray(arrays['target_weight'].T, dtype=np.float32)
-        comb = arrays['combiner_weight'].T.astype(np.float32)
-        self.comb_target = np.ascontiguousarray(comb[:self.user_dim])
-        self.comb_cond = np.ascontiguousarray(comb[self.user_dim:])
-        self._g_cache = collections.OrderedDict()
+    def __init__(self, arrays: dict, meta=None, path=None):
+        super().__init__(arrays, meta, path)
+        self._blas = ThreadpoolController()
         self._consts = np.array([SNR_MIN_DB, SNR_MAX_DB - SNR_MIN_DB, RATE_SCALE], np.float32)
-
-    @classmethod
-    def load(cls, path=None, scenario=None) -> 'AtcnnModel':
-        """Load a model file; ``path=None`` picks the shipped model of the scenario's preset.
-
-        Raises:
-            ModelFileError: missing, corrupt or incomplete file, or a scenario-hash mismatch
-                (naming the file and both hashes).
-        """
-        if path is None:
-            path = model_files.shipped_model_path(KIND, scenario.name if scenario else 'ji2024')
-        arrays, meta = model_files.load_model(path, KIND, scenario)
-        names = [f'{p}{k}_{s}' for k in range(N_COND_LAYERS)
-                 for p, s in [('cond', 'weight'), ('cond', 'bias'), ('bn', 'weight'),
-                              ('bn', 'bias'), ('bn', 'mean'), ('bn', 'var')]]
-        model_files.require_arrays(arrays, names + ['bn_eps', 'target_weight',
-                                                    'combiner_weight'], path)
-        try:
-            return cls(arrays, meta, path)
-        except (ValueError, IndexError) as exc:
-            raise ModelFileError(f'model file {path} has inconsistent array shapes: '
-                                 f'{exc}') from None
 
     # --- public decisions ---------------------------------------------------------------
     def probabilities_all(self, sinr_db, rates_mbps) -> np.ndarray:
@@ -120,51 +73,22 @@ class AtcnnModel:
 
     # --- internals ------------------------------------------------------------------------
     def _logits_one(self, sinr_db, rates_mbps, target: int) -> np.ndarray:
-        sinr_db = np.asarray(sinr_db)
-        n = len(sinr_db)
-        if sinr_db.ndim != 2 or sinr_db.shape[1] != self.n_aps:
-            raise ValueError(f'sinr_db must be (N, {self.n_aps}), got {sinr_db.shape}')
-        if not 0 <= target < n:
-            raise IndexError(f'target {target} out of range for {n} UEs')
-        if n not in self._g_cache:
-            check_ues(n, self.n_slots)
-        folded, div = self._slot_weights(n)
+        sinr_db = self.check_snapshot(sinr_db, target)
+        folded, div = self.slot_weights(len(sinr_db))
         (_, b1), (w2, b2), (w3, b3) = self.layers
         return one_target_logits(sinr_db, np.asarray(rates_mbps), int(target), self._consts,
                                  div, folded, b1, w2, b2, w3, b3, self.w_target,
                                  self.comb_target, self.comb_cond)
 
     def _features(self, sinr_db, rates_mbps):
-        sinr_db = np.asarray(sinr_db)
-        if sinr_db.ndim != 2 or sinr_db.shape[1] != self.n_aps:
-            raise ValueError(f'sinr_db must be (N, {self.n_aps}), got {sinr_db.shape}')
-        check_ues(len(sinr_db), self.n_slots)
+        sinr_db = self.check_snapshot(sinr_db)
+        self.slot_weights(len(sinr_db))  # validates the UE count
         return normalise_snr(sinr_db), np.asarray(rates_mbps, np.float32)
-
-    def _slot_weights(self, n: int) -> tuple:
-        """``(folded, divisors)`` for ``n`` UEs, cached.
-
-        ``folded`` (N, A+1, H) is ``[W_0, G_0 .. G_{N-2}]``: the slot weights summed per
-        condition position; ``divisors`` (N,) the rate split of slot 0 (1) and each position.
-        """
-        if n in self._g_cache:
-            self._g_cache.move_to_end(n)
-            return self._g_cache[n]
-        cond = self.w_slots[1:]
-        reps = -(-len(cond) // (n - 1))
-        pad = np.zeros((reps * (n - 1),) + cond.shape[1:], np.float64)
-        pad[:len(cond)] = cond
-        g = pad.reshape(reps, n - 1, *cond.shape[1:]).sum(axis=0)
-        folded = np.concatenate([self.w_slots[:1], g]).astype(np.float32)
-        self._g_cache[n] = (folded, rate_divisors(n, self.n_slots)[:n].copy())
-        if len(self._g_cache) > G_CACHE_SIZE:
-            self._g_cache.popitem(last=False)
-        return self._g_cache[n]
 
     def _first_layer_all(self, snr_n, rate_raw) -> np.ndarray:
         """Pre-activations (N, H) of the first layer for every target (prefix/suffix sums)."""
         n = len(snr_n)
-        folded, div = self._slot_weights(n)
+        folded, div = self.slot_weights(n)
         div = div[1:]
         # x(j, d_j) and x(j+1, d_j) for condition positions j = 0 .. N-2
         pair = np.empty((n - 1, 2, self.user_dim), np.float32)
@@ -178,13 +102,13 @@ class AtcnnModel:
     def _head(self, h, x_target) -> np.ndarray:
         """Layers 2..3 of the condition branch, the target branch, combiner and softmax.
 
-        These are BLAS calls: run decision processes with one BLAS thread (as the node
-        launcher and the experiment runner do); a multi-threaded BLAS on a busy host can
-        spend milliseconds waiting for its threads.
+        The BLAS calls run on one thread: small products gain nothing from more, and a
+        multi-threaded BLAS on a busy host spends milliseconds waiting for its threads.
         """
-        a = np.maximum(h, 0.0)
-        for w, b in self.layers[1:]:
-            a = np.maximum(a @ w + b, 0.0)
+        with self._blas.limit(limits=1, user_api='blas'):
+            a = np.maximum(h, 0.0)
+            for w, b in self.layers[1:]:
+                a = np.maximum(a @ w + b, 0.0)
         logits = (x_target @ self.w_target) @ self.comb_target + a @ self.comb_cond
         logits -= logits.max(axis=1, keepdims=True)
         e = np.exp(logits)

@@ -161,6 +161,7 @@ def train(snaps, cfg: TrainConfig, log=None, progress: bool = True, on_best=None
     from tqdm import tqdm
 
     torch.set_num_threads(cfg.threads)
+    torch.set_flush_denormal(True)  # weight decay breeds subnormals, which are very slow
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     train_ids, val_ids = split_snapshots(len(snaps.n_ues), cfg.val_fraction, cfg.seed)
@@ -259,6 +260,7 @@ def torch_decision_fns(arrays: dict, sinr_db, rates_mbps, target: int = 0) -> di
     from hlwnet_ros.learning.mirror import mirror_all, mirror_input
 
     net = net_from_arrays(arrays)
+    torch.set_flush_denormal(True)  # as the numpy path flushes subnormal weights
 
     def single():
         x = torch.from_numpy(mirror_input(sinr_db, rates_mbps, target)[None])

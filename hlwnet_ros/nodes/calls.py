@@ -26,11 +26,19 @@ class ServiceCalls:
     Args:
         node: the middleware node.
         timeout_s: seconds a call may take from :meth:`call` to its reply.
+        request_readers: readers a new client's request writer should match before its first
+            call: the server plus the recorder's service tap (2 when a bag is recorded), so
+            the bag has every call; waited for at most ``tap_grace_s`` after the server.
+        tap_grace_s: seconds to wait for the extra readers (a lost recorder stalls nothing).
     """
 
-    def __init__(self, node, timeout_s: float):
+    def __init__(self, node, timeout_s: float, request_readers: int = 1,
+                 tap_grace_s: float = 2.0):
         self.node = node
         self.timeout_s = timeout_s
+        self.request_readers = request_readers
+        self.tap_grace_s = tap_grace_s
+        self._server_ready_at = {}
         self._clients = {}
         self._waiting = []
         self._in_flight = []
@@ -54,16 +62,22 @@ class ServiceCalls:
                      time.monotonic() + self.timeout_s)
         if self._ready(call):
             self._send(call)
-        elif name in self._seen_ready:
+        elif name in self._seen_ready and not call.client.service_is_ready():
             self._give_up(call)
         else:
             self._waiting.append(call)
 
     def _ready(self, call) -> bool:
-        if call.client.service_is_ready():
-            self._seen_ready.add(call.name)
-            return True
-        return False
+        if call.name in self._seen_ready:
+            return call.client.service_is_ready()
+        if not call.client.service_is_ready():
+            return False
+        first = self._server_ready_at.setdefault(call.name, time.monotonic())
+        if _request_matches(call.client) < self.request_readers and \
+                time.monotonic() - first < self.tap_grace_s:
+            return False
+        self._seen_ready.add(call.name)
+        return True
 
     def _send(self, call) -> None:
         call.future = call.client.call_async(call.request)
@@ -107,3 +121,11 @@ class ServiceCalls:
     def busy(self) -> bool:
         """Whether calls are waiting or in flight."""
         return bool(self._waiting or self._in_flight)
+
+
+def _request_matches(client) -> int:
+    """Readers matched by the client's request writer (Cyclone DDS backend; else large)."""
+    io = getattr(client, '_io', None)
+    if io is None:
+        return 1 << 30  # rclpy: no access to the writer; do not wait
+    return io.writer.get_publication_matched_status().current_count

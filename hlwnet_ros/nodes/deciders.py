@@ -103,7 +103,7 @@ class _AtcnnHost:
     needs_network = True
 
     def _load_atcnn(self, params):
-        from hlwnet_ros.nodes.atcnn_numpy import NumpyAtcnn
+        from hlwnet_ros.learning.atcnn_numpy import NumpyAtcnn
         self.atcnn = NumpyAtcnn.load(params.policy_options.get('atcnn_model'), params.scenario)
 
     def atcnn_host(self, obs, ue):

@@ -14,6 +14,7 @@ import numpy as np
 
 from hlwnet_ros.engine.metrics import Metrics
 from hlwnet_ros.engine.scheduler import round_steps
+from hlwnet_ros.nodes.signalling_latency import SignallingLatency
 
 MOVED = (0, 3)
 """HandoverEvent outcomes after which the UE is at the target (completed, release failed)."""
@@ -41,6 +42,7 @@ class LiveMetrics:
         self.rejected = 0
         self.events = 0
         self.latencies_ms = []
+        self.signalling = SignallingLatency()
         self.feedback = 0
         self.feedback_next = np.zeros(self.n_ues, dtype=np.int64)
         self.last_done = {}
@@ -97,6 +99,7 @@ class LiveMetrics:
         if msg.outcome in MOVED and msg.kind in (KIND_HHO, KIND_VHO):
             self.metrics.record_handovers(int(msg.kind == KIND_HHO), int(msg.kind == KIND_VHO))
             self.moves_recorded += 1
+        self.signalling.add(msg)
         sent = _ns(msg.request_sent)
         back = _ns(msg.response_received)
         if sent and back >= sent:

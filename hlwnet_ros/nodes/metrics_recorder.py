@@ -11,7 +11,14 @@ everything arrived), and exits with code 0.
 
 Recording hook: every received message also goes to each sink added with
 :meth:`MetricsRecorder.add_sink` as ``sink.write(topic, msg, receive_ns)``; sinks are
-closed (``sink.close()``) before the summary is written. The MCAP bag writer plugs in here.
+closed (``sink.close()``) before the summary is written. With an ``output_dir`` the node
+records the whole run into a bag there (:func:`~hlwnet_ros.bags.graph_recording.record_graph`:
+every topic and the AP services' traffic) and adds the bag's ``messages``,
+``messages_by_topic``, ``lost_messages`` and ``lost_messages_by_topic`` to the summary; it
+subscribes to ``/hlwnet/throughput`` (which room_sim waits for before step 0) only once the
+bag's service taps have matched their servers, so the bag has every call. The summary also
+has ``signalling_latency_ms`` / ``signalling_latency_sim_ms`` (per handover leg, p50/p90/p99;
+see :mod:`.signalling_latency`) and ``signalling_attempts``.
 """
 
 import json
@@ -28,6 +35,7 @@ from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 
 SUMMARY_FILE = 'summary.json'
+TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the bag's service taps
 
 
 class MetricsRecorder(GraphNodeMixin, Node):
@@ -60,18 +68,24 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self._bag = None
         if self.output_dir:
             from hlwnet_ros.bags.graph_recording import record_graph
-            self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps)
+            taps = hasattr(getattr(self, 'context', None), 'add_handler')  # Cyclone only
+            self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps,
+                                     services=taps)
+        self._armed_by = time.monotonic() + TAP_MATCH_WAIT_S
+        self._throughput_sub = None
+        self._arm()
         self.get_logger().info(f'recording {params.n_ues} UEs, {self.cfg.n_steps} steps')
 
     def _subscribe(self) -> None:
         qos = topics.RECORDER_QOS
-        handlers = {topics.TOPOLOGY: self.on_topology, topics.THROUGHPUT: self.on_throughput,
+        handlers = {topics.TOPOLOGY: self.on_topology,
                     topics.FEEDBACK: self.on_feedback, topics.STEP_DONE: self.on_step_done,
                     topics.HANDOVER_EVENTS: self.on_event}
         if self.controlled:
             handlers[topics.ASSIGNMENT] = self.on_assignment
         from hlwnet_ros.middleware.validation import message_validator
         check = message_validator(n_ues=self.params.n_ues, n_aps=self.params.n_aps)
+        self._check = check
         for topic, handler in handlers.items():
             self.create_subscription(topics.TYPES[topic], topic, self._recording(topic, handler),
                                      topics.QOS[topic] if topic == topics.TOPOLOGY else qos,
@@ -83,6 +97,23 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
         self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot, qos,
                                  raw=True)
+
+    def _arm(self) -> None:
+        """Subscribe to the throughput once the bag's service taps matched their servers.
+
+        room_sim starts step 0 only when this reader is there, so the bag has every call
+        and reply; after ``TAP_MATCH_WAIT_S`` it goes on without the missing taps.
+        """
+        if self._throughput_sub is not None:
+            return
+        if self._bag is not None and time.monotonic() < self._armed_by:
+            from hlwnet_ros.bags.graph_recording import taps_unmatched
+            if taps_unmatched(self):
+                return
+        self._throughput_sub = self.create_subscription(
+            topics.TYPES[topics.THROUGHPUT], topics.THROUGHPUT,
+            self._recording(topics.THROUGHPUT, self.on_throughput), topics.RECORDER_QOS,
+            validate=self._check)
 
     # --- recording hook ------------------------------------------------------------------
     def add_sink(self, sink) -> None:
@@ -163,6 +194,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
     def tick(self) -> None:
         """Finish once the record is complete, or when waiting for it has timed out."""
         super().tick()
+        self._arm()
         if self.summary is not None:
             return
         lost = self.live.lost_nodes(self.expected_nodes())
@@ -189,6 +221,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
             'live': live.running_summary(), 'handover_events': live.events,
             'association_changes': live.association_changes,
         }
+        self.summary['signalling_latency_ms'] = live.signalling.summary_ms()
+        self.summary['signalling_latency_sim_ms'] = live.signalling.summary_sim_ms()
+        self.summary['signalling_attempts'] = live.signalling.count()
         if self._bag is not None and self._bag.report is not None:
             self.summary.update(self._bag.report)
         if self.output_dir:

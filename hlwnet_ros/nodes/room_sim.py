@@ -13,7 +13,8 @@ inside a :class:`~.sim_runner.GraphTrialRunner`). Each step ``n``:
    publishes ``StepThroughput`` and advances the world.
 
 A node that misses a phase for ``step_timeout_s`` is declared lost (logged, and reported
-in ``room_sim.json``); the run goes on without it. Before step 0 it waits (up to
+in ``room_sim.json``); the run goes on without it: a lost UE agent's UE, and every UE of a
+lost AP, get zero throughput from then on. Before step 0 it waits (up to
 ``start_timeout_s``) until every expected endpoint is matched. It exits after the last step.
 """
 
@@ -121,13 +122,15 @@ class RoomSim(GraphNodeMixin, Node):
         """The endpoint matches still missing before step 0, as readable strings."""
         p = self.params
         rec = int(p.expect_recorder)
+        bag = rec * bool(self.output_dir)  # the recorder's bag also reads these raw
         needs_snapshot = getattr(AGENT_DECIDERS.get(p.policy), 'needs_network', False)
-        want_readers = [(pub, 1, f'a reader of {topics.channel_state(k)} (ue_{k})')
+        want_readers = [(pub, 1 + bag, f'readers of {topics.channel_state(k)} (ue_{k})')
                         for k, pub in enumerate(self.channel_pubs)]
         want_readers += [
             (self.pubs[topics.SNAPSHOT], p.n_ues * needs_snapshot + int(self.controlled)
              + p.n_aps * (p.scenario.allocation == 'pf') + rec, topics.SNAPSHOT),
-            (self.pubs[topics.UES_DONE], p.n_aps, f'{p.n_aps} readers of {topics.UES_DONE}'),
+            (self.pubs[topics.UES_DONE], p.n_aps + bag, f'{p.n_aps + bag} readers of '
+             f'{topics.UES_DONE}'),
             (self.pubs[topics.THROUGHPUT], rec, topics.THROUGHPUT)]
         out = [f'{what} ({pub.get_subscription_count()}/{n} matched)'
                for pub, n, what in want_readers if pub.get_subscription_count() < n]
@@ -244,6 +247,7 @@ class RoomSim(GraphNodeMixin, Node):
         runner = self.runner
         states = {int(m.ap_id): m for m in self.barrier.payloads('ap_state').values()}
         hosts, shares = ap_view(states, self.params.n_ues)
+        shares[self._lost_ues()] = 0.0  # a UE whose agent is gone receives nothing
         n = runner.step_with(self._decisions, hosts, shares)
         self._step_wall_s.append(time.perf_counter() - self._step_started)
         thr = runner.last_throughput
@@ -254,6 +258,11 @@ class RoomSim(GraphNodeMixin, Node):
             self._finish()
         else:
             self._begin_step()
+
+    def _lost_ues(self) -> list:
+        """The UEs whose agent has been declared lost."""
+        return [k for k in range(self.params.n_ues)
+                if self.barrier.is_lost(topics.ue_node(k))]
 
     def _finish(self) -> None:
         self._wall['last_step'] = time.monotonic()

@@ -70,7 +70,10 @@ class UeAgent(GraphNodeMixin, Node):
         self._reports = {}
         self._others_due = np.zeros(params.n_ues, dtype=np.int64)
         self._make_endpoints()
-        self.calls = ServiceCalls(self, params.service_timeout_s)
+        bag = params.expect_recorder and bool(self.declare_parameter(
+            'output_dir', '', "the run's folder: the recorder taps the services into a bag "
+            "there ('' = no bag)").value)
+        self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag)
         self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue)
         self.get_logger().info(f'UE {self.ue}: policy {params.policy} '
                                f'({"lb_controller" if self.controlled else "own decisions"})')

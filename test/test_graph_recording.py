@@ -1,0 +1,138 @@
+"""Real runs recorded to a bag: the bag, its counts, the signalling latency, domains.
+
+Real Cyclone DDS on loopback, a domain per test. The recorded run is composed (one
+process) to stay cheap; the fault tests are in ``test_graph_faults.py``.
+"""
+
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hlwnet_ros.cli.main import main as hlwnet
+from hlwnet_ros.middleware.testing import isolate
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.signalling_latency import LEGS, SignallingLatency
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def domain(monkeypatch, request):
+    """A domain of this test's own, loopback discovery."""
+    return isolate(monkeypatch, request.node.name)
+
+
+def open_with_rosbags(folder) -> int:
+    """Decode every message of the bag with rosbags' AnyReader; return the count."""
+    from rosbags.highlevel import AnyReader
+    n = 0
+    with AnyReader([Path(folder)]) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            n += 1
+    return n
+
+
+def assert_latency_table(table):
+    assert set(table) == set(LEGS)
+    for leg, q in table.items():
+        assert set(q) == {'p50', 'p90', 'p99'}, leg
+        assert all(math.isfinite(v) and v >= 0 for v in q.values()), (leg, q)
+        assert q['p50'] <= q['p90'] <= q['p99'], (leg, q)
+
+
+def test_a_composed_run_records_a_complete_bag(domain, tmp_path, capsys):
+    """`hlwnet run --compose`: bag + summary, zero loss, info and replay --check agree."""
+    out = tmp_path / 't6'
+    code = hlwnet(['run', '--ues', '6', '--policy', 'ms-atcnn', '--duration', '1',
+                   '--compose', '--quiet', '--out', str(out)])
+    assert code == 0
+    assert (out / 'metadata.yaml').is_file() and list(out.glob('*.mcap'))
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['lost_messages'] == 0 and summary['lost_messages_by_topic'] == {}
+    by_topic = summary['messages_by_topic']
+    assert by_topic[topics.THROUGHPUT] == 100 and by_topic['/ue_5/channel_state'] == 100
+    assert by_topic['/ap_16/get_update_interval/request'] >= 1
+    assert summary['messages'] == sum(by_topic.values()) == open_with_rosbags(out)
+    assert_latency_table(summary['signalling_latency_ms'])
+    assert_latency_table(summary['signalling_latency_sim_ms'])
+    assert summary['signalling_attempts'] >= 6  # at least every UE's initial association
+    assert summary['signalling_latency_ms']['end_to_end']['p50'] > 0
+    assert summary['signalling_latency_sim_ms']['end_to_end']['p99'] == 0.0  # lockstep
+    capsys.readouterr()
+    assert hlwnet(['bag', 'info', str(out)]) == 0
+    assert 'message counts match' in capsys.readouterr().out
+    assert hlwnet(['replay', str(out), '--check']) == 0
+
+
+class _Stamp:
+    def __init__(self, ns):
+        self.sec, self.nanosec = divmod(ns, 1_000_000_000)
+
+
+class _Event:
+    def __init__(self, from_ap, *stamps_ns):
+        self.from_ap = from_ap
+        (self.request_sent, self.ap_received, self.ap_committed, self.response_received,
+         self.old_ap_released) = [_Stamp(ns) for ns in stamps_ns]
+
+
+def test_signalling_legs_from_the_stamps():
+    """Each leg is the difference of its two stamps; no old AP: end-to-end at the response."""
+    lat = SignallingLatency()
+    ms = 1_000_000
+    lat.add(_Event(3, 10 * ms, 11 * ms, 13 * ms, 16 * ms, 20 * ms))
+    lat.add(_Event(-1, 10 * ms, 12 * ms, 12 * ms, 15 * ms, 0))
+    wall = lat.wall_ms
+    assert wall['request'] == [1.0, 2.0] and wall['admit'] == [2.0, 0.0]
+    assert wall['response'] == [3.0, 3.0] and wall['release'] == [4.0]
+    assert wall['end_to_end'] == [10.0, 5.0]
+    assert_latency_table(lat.summary_ms())
+    assert lat.summary_sim_ms()['end_to_end'] == {'p50': 0.0, 'p90': 0.0, 'p99': 0.0}
+    assert SignallingLatency().summary_ms()['admit']['p99'] == 0.0
+
+
+PUBLISHER = r'''
+import sys, time
+import hlwnet_ros.middleware as mw
+from hlwnet_ros.middleware import qos
+node = mw.Node('talker_' + sys.argv[1], argv=[], domain_id=int(sys.argv[1]))
+t = mw.get_message_type('hlwnet_msgs/msg/StepDone')
+pub = node.create_publisher(t, '/hlwnet/step_done', qos.RELIABLE(10))
+print('up', flush=True)
+end = time.monotonic() + float(sys.argv[2])
+while time.monotonic() < end:
+    pub.publish(t(step=int(sys.argv[1])))
+    mw.spin_once(node, timeout_sec=0.05)
+mw.shutdown()
+'''
+
+
+def test_two_domains_never_see_each_other(domain, tmp_path):
+    """A talker on domain A and one on domain B: a listener on B hears only B's."""
+    import hlwnet_ros.middleware as mw
+    from hlwnet_ros.middleware import qos
+    other = domain % 100 + 1  # another domain in 1..101
+    procs = [subprocess.Popen([sys.executable, '-c', PUBLISHER, str(d), '6'], cwd=ROOT,
+                              stdout=subprocess.PIPE, text=True) for d in (other, domain)]
+    try:
+        assert all(p.stdout.readline().strip() == 'up' for p in procs)
+        node = mw.Node('listener', argv=[], domain_id=domain)
+        t = mw.get_message_type('hlwnet_msgs/msg/StepDone')
+        got = []
+        node.create_subscription(t, '/hlwnet/step_done', got.append, qos.RELIABLE(10))
+        assert node.wait_for(lambda: len(got) >= 5, 10.0), 'the own domain was not heard'
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            mw.spin_once(node, timeout_sec=0.05)
+        assert {int(m.step) for m in got} == {domain}
+        assert node.count_publishers('/hlwnet/step_done') == 1
+    finally:
+        mw.shutdown()
+        for p in procs:
+            p.wait(timeout=20)
