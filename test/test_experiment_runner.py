@@ -136,4 +136,9 @@ def test_experiment_options_reach_only_the_learned_policies():
     learned = cfg.run_config('ms-atcnn', policy_options={'msnn_criterion': 'ji2024'})
     assert learned.policy_options == {'msnn_models': '/elsewhere', 'msnn_criterion': 'ji2024'}
     assert cfg.run_config('gt', interval_s=0.5).policy_options == {}
+    assert cfg.run_config('atcnn', interval_s=0.5).policy_options == {}  # msnn_* not its
+    both = ExperimentConfig(policy_options={'atcnn_model': 'a.npz', 'rnn_carry_hidden': False})
+    assert both.run_config('atcnn-lr').policy_options == {'atcnn_model': 'a.npz'}
+    assert both.run_config('rnn-atcnn').policy_options == {'atcnn_model': 'a.npz',
+                                                           'rnn_carry_hidden': False}
     assert ExperimentConfig(handover_cost=True).load_scenario().handover_interruption

@@ -144,8 +144,10 @@ def _models() -> list:
 def _run_line(doc: dict) -> str:
     cfg = doc['config']
     version = cfg.get('version', {})
-    trials = cfg.get('trials')
-    return (f'{trials} trials per point, seed {cfg.get("seed")}, scenario '
+    unit = 'timed snapshots' if 'inner' in cfg else 'trials'
+    size = (f'{cfg["per_type"]} held-out labels per AP type' if 'per_type' in cfg else
+            f'{cfg.get("trials")} {unit} per point')
+    return (f'{size}, seed {cfg.get("seed")}, scenario '
             f'{cfg.get("scenario")}, {doc.get("wall_s", 0.0):.0f} s wall, code '
             f'{version.get("package")} ({version.get("git_commit") or "uncommitted"})'
             + ('; **quick run**' if doc.get('quick') else '') + '.')

@@ -67,7 +67,8 @@ class ExperimentConfig:
     handover_cost: bool = False
     """Turn on the handover interruption model (200 ms HHO / 500 ms VHO, off in the paper)."""
     policy_options: dict = field(default_factory=dict)
-    """Options for every learned policy (e.g. ``msnn_models=DIR``, ``atcnn_model=FILE``)."""
+    """Options for the learned policies (``msnn_criterion=ji2024``, ``atcnn_model=FILE``;
+    see :func:`options_for`)."""
 
     def load_scenario(self):
         """The :class:`~hlwnet_ros.scenario.Scenario` of this experiment."""
@@ -81,14 +82,37 @@ class ExperimentConfig:
         base = dict(policy=policy, trials=self.trials, seed=self.seed,
                     duration_s=self.duration_s, scenario=self.load_scenario())
         base.update(fields)
-        if self.policy_options and policy not in MODEL_FREE_POLICIES:
-            base['policy_options'] = {**self.policy_options, **fields.get('policy_options', {})}
+        shared = options_for(policy, self.policy_options)
+        if shared:
+            base['policy_options'] = {**shared, **fields.get('policy_options', {})}
         return RunConfig(**base)
 
     def to_dict(self) -> dict:
         """JSON-safe form (tuples as lists)."""
         return {k: list(v) if isinstance(v, tuple) else v
                 for k, v in dataclasses.asdict(self).items()}
+
+
+#: Option-name prefixes that concern one policy only (others go to every learned policy).
+OPTION_OWNERS = {'msnn_': 'ms-atcnn', 'rnn_': 'rnn-atcnn'}
+
+
+def options_for(policy: str, options: dict) -> dict:
+    """The experiment-wide ``options`` that ``policy`` reads.
+
+    ``msnn_*`` go to ``ms-atcnn`` only and ``rnn_*`` to ``rnn-atcnn`` only, so a variant
+    with other MSNNs still shares its ATCNN and GT trials through the cache; the rest
+    (e.g. ``atcnn_model``) go to every learned policy; model-free policies get none.
+    """
+    if policy in MODEL_FREE_POLICIES:
+        return {}
+    out = {}
+    for key, value in options.items():
+        owner = next((p for prefix, p in OPTION_OWNERS.items() if key.startswith(prefix)),
+                     None)
+        if owner in (None, policy):
+            out[key] = value
+    return out
 
 
 @dataclass(frozen=True)
