@@ -94,7 +94,7 @@ def to_rosbags(reg, msg):
 
 
 def rosbags_bytes(reg, msg):
-    """rosbags' CDR serialization of ``msg``."""
+    """Serialize ``msg`` with rosbags' CDR encoder."""
     return bytes(reg.typestore.serialize_cdr(to_rosbags(reg, msg), msg.__msgtype__))
 
 
@@ -113,7 +113,7 @@ def test_codec_bytes_equal_rosbags(reg, typename, seed):
 
 @pytest.mark.parametrize('typename', ALL_TYPES)
 def test_codec_bytes_equal_cyclone_idl(reg, typename):
-    """cyclonedds' IdlStruct for the type decodes our bytes and re-encodes them unchanged."""
+    """The cyclonedds IdlStruct of the type decodes our bytes and re-encodes them unchanged."""
     from hlwnet_ros.middleware.cyclone_backend.idl_types import IdlTypes
     idl = IdlTypes(reg).get(typename)
     ours = random_message(reg, typename, np.random.default_rng(7)).serialize()

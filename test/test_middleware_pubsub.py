@@ -222,8 +222,10 @@ def test_nodes_of_one_process_share_one_participant(cyclone):
 
 
 def test_malformed_bytes_are_dropped_not_fatal(cyclone):
-    """Cyclone refuses to send bytes that do not fit the type; if undecodable bytes reach a
-    subscription anyway they are counted and dropped, and delivery goes on."""
+    """Undecodable bytes reaching a subscription are counted and dropped; delivery goes on.
+
+    Cyclone refuses to send bytes that do not fit the type, so they are injected directly.
+    """
     from hlwnet_ros.middleware.exceptions import MiddlewareError
     node = cyclone.Node('ue_agent', argv=[])
     state_type = node.context.registry.message_class('hlwnet_msgs/msg/ChannelState')

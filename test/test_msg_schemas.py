@@ -81,7 +81,7 @@ def test_names_follow_rosidl_rules(reg):
 
 
 def test_schema_files_are_ascii(folder):
-    """rosidl reads the files as text in any locale."""
+    """The schema files are ASCII, so rosidl reads them as text in any locale."""
     for path in list(folder.glob('msg/*.msg')) + list(folder.glob('srv/*.srv')):
         path.read_bytes().decode('ascii')
 

@@ -49,7 +49,7 @@ def test_node_prefixed_rules_apply_to_that_node_only():
     (['--ros-args', '-r', 'a:='], 'non-empty target'),
 ])
 def test_malformed_ros_args_are_config_errors(argv, match):
-    """rcl rejects these; so do we, naming the flag."""
+    """Arguments rcl rejects are ConfigErrors naming the flag."""
     with pytest.raises(ConfigError, match=match):
         parse_ros_args(argv)
 

@@ -12,6 +12,7 @@ UE. Unlike the authors' code we feed the logits (not the softmax output) to
 ``CrossEntropyLoss``, which avoids their double softmax; the exported network is unchanged.
 """
 
+import contextlib
 import dataclasses
 import time
 
@@ -143,6 +144,20 @@ def evaluate(net: AtcnnNet, samples: SampleSet, batch_size: int = 2048) -> tuple
     return loss_sum / len(samples), hits / len(samples)
 
 
+@contextlib.contextmanager
+def flushed_denormals():
+    """Flush subnormals to zero inside the block, then restore IEEE behaviour.
+
+    Weight decay breeds subnormal weights, which are very slow; the flag is process-global
+    CPU state (FTZ/DAZ), so leaving it set would change float semantics for everything after.
+    """
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
+
+
 def train(snaps, cfg: TrainConfig, log=None, progress: bool = True, on_best=None) -> dict:
     """Train an ATCNN on GT-labelled snapshots.
 
@@ -158,10 +173,14 @@ def train(snaps, cfg: TrainConfig, log=None, progress: bool = True, on_best=None
         ``{'arrays', 'history', 'best_epoch', 'train_samples', 'val_samples', 'metrics'}``;
         ``arrays`` are the exported weights of the epoch with the best validation accuracy.
     """
+    torch.set_num_threads(cfg.threads)
+    with flushed_denormals():
+        return _train(snaps, cfg, log, progress, on_best)
+
+
+def _train(snaps, cfg, log, progress, on_best) -> dict:
     from tqdm import tqdm
 
-    torch.set_num_threads(cfg.threads)
-    torch.set_flush_denormal(True)  # weight decay breeds subnormals, which are very slow
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     train_ids, val_ids = split_snapshots(len(snaps.n_ues), cfg.val_fraction, cfg.seed)
@@ -260,16 +279,15 @@ def torch_decision_fns(arrays: dict, sinr_db, rates_mbps, target: int = 0) -> di
     from hlwnet_ros.learning.mirror import mirror_all, mirror_input
 
     net = net_from_arrays(arrays)
-    torch.set_flush_denormal(True)  # as the numpy path flushes subnormal weights
 
-    def single():
+    def single():  # denormals flushed as the numpy path flushes subnormal weights
         x = torch.from_numpy(mirror_input(sinr_db, rates_mbps, target)[None])
-        with torch.no_grad():
+        with torch.no_grad(), flushed_denormals():
             return int(net(x).argmax(1))
 
     def batched():
         x = torch.from_numpy(mirror_all(sinr_db, rates_mbps))
-        with torch.no_grad():
+        with torch.no_grad(), flushed_denormals():
             return net(x).argmax(1).numpy()
 
     return {'single': single, 'batched': batched}

@@ -162,8 +162,9 @@ The RNN baseline of MS-ATCNN's Fig. 12 (MODEL.md §8.4): `nn.RNN(3, 32, 3 layers
 dropout 0.5)` over a {meta['window']}-step (10 ms) window of [SINR to the host (dB), movement
 angle theta (rad), speed (m/s)], `Linear(32, 1)`, sigmoid x 2 s, clipped to [0.01, 2] s; one
 model for every AP type. The window is reconstructed from the UE's state at the update
-instant (positions over the last 90 ms at its current velocity; `hlwnet_ros.learning.
-rnn_dataset`). Numpy inference: `hlwnet_ros.learning.rnn_inference`; policy `rnn-atcnn`.
+instant (positions over the last 90 ms at its current velocity), the same way in training
+and inference. Numpy inference and the window: `hlwnet_ros.learning.rnn_inference`; policy
+`rnn-atcnn`; the training samples: `hlwnet_ros.learning.rnn_dataset`.
 
 ## Data
 
