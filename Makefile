@@ -19,7 +19,7 @@ TEST_CACHE_DIR := $(CURDIR)/.cache/hlwnet
 
 PYTEST_ARGS ?= -q
 
-.PHONY: help venv train-venv test demo lint models clean distclean
+.PHONY: help venv train-venv test demo lint models paper clean distclean
 
 help:
 	@echo 'make demo        set up .venv, then run a 20-UE, 5 s game-theory simulation'
@@ -67,6 +67,14 @@ models: venv train-venv
 		$(VENV)/bin/hlwnet evaluate msnn --data build/msnn/$${c}_test \
 			--models hlwnet_ros/models --json build/msnn/$${c}_eval.json --card || exit 1; \
 	done
+	$(VENV)/bin/python -m hlwnet_ros.learning.train_rnn --data build/msnn/paper_train \
+		--per-type 2000 --out hlwnet_ros/models/rnn_ji2024.npz --no-progress
+
+# Every experiment of the paper with the default trial counts into results/, then
+# REPRODUCTION.md (finished trials are cached, so an interrupted run resumes).
+paper: venv
+	$(VENV)/bin/hlwnet experiment all --out results
+	$(VENV)/bin/hlwnet experiment reproduction --out results --report REPRODUCTION.md
 
 lint: venv
 	$(PY) -m pytest -q -m linter test

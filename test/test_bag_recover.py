@@ -144,10 +144,7 @@ def test_sigkill_then_recover_gives_a_valid_bag(tmp_path):
 
 def test_cli_recover_reports_what_it_kept(tmp_path, unfinished, capsys):
     from hlwnet_ros.cli.main import main
-    import hlwnet_ros.cli.main as cli_main
     folder = _damaged_bag(tmp_path, unfinished[:len(unfinished) // 2])
-    if 'hlwnet_ros.cli.bag' not in cli_main.COMMANDS:
-        cli_main.COMMANDS = cli_main.COMMANDS + ('hlwnet_ros.cli.bag',)
     assert main(['bag', 'recover', str(folder)]) == 0
     out = capsys.readouterr().out
     assert 'recovered' in out and 'chunks kept' in out

@@ -13,8 +13,6 @@ from hlwnet_ros.cli import main as cli_main
 from hlwnet_ros.cli.experiment import NAMES
 
 # Until cli/main.py lists the sub-command, register it for these tests.
-if 'hlwnet_ros.cli.experiment' not in cli_main.COMMANDS:
-    cli_main.COMMANDS = cli_main.COMMANDS + ('hlwnet_ros.cli.experiment',)
 
 
 @pytest.fixture(scope='module')

@@ -31,6 +31,7 @@ COMMANDS = (
     'hlwnet_ros.cli.plot',
     'hlwnet_ros.cli.run',
     'hlwnet_ros.cli.check',
+    'hlwnet_ros.cli.experiment',
 )
 
 DESCRIPTION = textwrap.fill(
