@@ -206,7 +206,8 @@ def write_png(path, doc: dict, plot: PlotSpec) -> None:
                      len(names))
         paper = doc.get('paper', {}).get(name)
         if paper:
-            pts = [(x, y) for x, y in zip(paper['x'], paper['y']) if y is not None]
+            shift = _bar_offset(k, len(names)) if plot.kind == 'bar' else 0.0
+            pts = [(x + shift, y) for x, y in zip(paper['x'], paper['y']) if y is not None]
             if pts:
                 ax.plot(*zip(*pts), linestyle='none', marker='D', markersize=8,
                         markerfacecolor='none', color=colours[k % len(colours)],
@@ -236,13 +237,19 @@ def _draw_series(ax, block, name, colour, plot: PlotSpec, k: int, n_series: int)
                         [min(1.0, a + c) for a, c in zip(y, ci)], step='post',
                         color=colour, alpha=0.12)
     elif plot.kind == 'bar':
-        width = 0.8 / max(1, n_series)
-        pos = [xi + (k - (n_series - 1) / 2) * width for xi in x]
-        ax.bar(pos, y, width=width, yerr=ci, color=colour, label=name, capsize=2)
+        pos = [xi + _bar_offset(k, n_series) for xi in x]
+        ax.bar(pos, y, width=0.8 / max(1, n_series), yerr=ci, color=colour, label=name,
+               capsize=2)
     else:
         ax.plot(x, y, marker='o', markersize=4, color=colour, label=name)
         ax.fill_between(x, [a - c for a, c in zip(y, ci)], [a + c for a, c in zip(y, ci)],
                         color=colour, alpha=0.12)
+
+
+def _bar_offset(k: int, n_series: int) -> float:
+    """x offset of series ``k``'s bar in a group of ``n_series`` (total width 0.8)."""
+    width = 0.8 / max(1, n_series)
+    return (k - (n_series - 1) / 2) * width
 
 
 def markdown(doc: dict, plot: PlotSpec) -> str:

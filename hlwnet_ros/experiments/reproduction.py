@@ -95,9 +95,13 @@ def render(docs: dict, results_dir='results') -> str:
 
 
 def _summary(docs: dict) -> list:
-    lines = ['## Acceptance gates', '', '| experiment | claim | ours | gate | pass |',
-             '|---|---|---|---|---|']
+    lines = ['## Acceptance gates', '', 'The issue\'s gates on the paper-sized runs of the '
+             'default set-up (variants such as `-handover-cost` or `-ji2024-labels` are '
+             'reported in their own sections).', '',
+             '| experiment | claim | ours | gate | pass |', '|---|---|---|---|---|']
     for name, doc in docs.items():
+        if name not in EXPERIMENTS:
+            continue
         for c in doc.get('claims', []):
             if c.get('gate'):
                 verdict = {None: 'n/a', True: 'yes', False: '**no**'}[c['passed']]
