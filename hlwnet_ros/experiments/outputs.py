@@ -247,7 +247,7 @@ def _draw_series(ax, block, name, colour, plot: PlotSpec, k: int, n_series: int)
 
 
 def _bar_offset(k: int, n_series: int) -> float:
-    """x offset of series ``k``'s bar in a group of ``n_series`` (total width 0.8)."""
+    """Offset along x of series ``k``'s bar in a group of ``n_series`` (total width 0.8)."""
     width = 0.8 / max(1, n_series)
     return (k - (n_series - 1) / 2) * width
 
