@@ -21,7 +21,7 @@ NAMES = ('update-schemes', 'speed', 'ues', 'gap-cdf', 'intervals', 'robustness',
 
 DESCRIPTION = (
     'Run one experiment of the paper and write DIR/NAME.json, .csv, .png (the figure redrawn '
-    'with 95 %% confidence bands) and .md (our numbers beside the paper\'s, with the ratio). '
+    'with 95 % confidence bands) and .md (our numbers beside the paper\'s, with the ratio). '
     'Trials fan out over a local process pool, or over a Dask cluster with --scheduler; '
     'finished trials are cached (keyed by config and code version) so an interrupted run '
     'resumes. `all` runs every experiment, `reproduction` writes REPRODUCTION.md from the '

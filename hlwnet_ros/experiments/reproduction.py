@@ -89,7 +89,8 @@ def render(docs: dict, results_dir='results') -> str:
         if doc is None:
             lines += ['Not run yet: no `%s.json`.' % name, '']
             continue
-        lines += [_run_line(doc), ''] + _claims(doc) + _why(_base(name, doc), doc, docs)
+        lines += [_run_line(doc), ''] + _claims(doc, gates=name in EXPERIMENTS)
+        lines += _why(_base(name, doc), doc, docs)
         lines += ['']
     return '\n'.join(lines).rstrip() + '\n'
 
@@ -107,12 +108,12 @@ def _summary(docs: dict) -> list:
                 verdict = {None: 'n/a', True: 'yes', False: '**no**'}[c['passed']]
                 lines.append(f'| {name} | {c["label"]} | {_f(c["ours"])} | {c["gate"]} | '
                              f'{verdict} |')
-    full = [d for d in docs.values() if not d.get('quick')]
+    full = [d for n, d in docs.items() if n in CAPTIONS and not d.get('quick')]  # make paper
     total = sum(d.get('wall_s', 0.0) for d in full)
     cpu = sum(d.get('trial_cpu_s') or 0.0 for d in full)
     serial = sum(d.get('wall_s', 0.0) for d in full if d['name'] in SERIAL)
     quick = [n for n, d in docs.items() if d.get('quick')]
-    lines += ['', f'Wall time of the full-size experiments found: {total / 60:.1f} min on '
+    lines += ['', f'Wall time of the `make paper` experiments found: {total / 60:.1f} min on '
               f'this (shared) machine. Their trials took {cpu / 60:.1f} CPU minutes '
               f'(distinct trials, cached ones counted once), i.e. about '
               f'{(cpu / 2 + serial) / 60:.1f} min on 2 idle cores with the in-process '
@@ -157,8 +158,9 @@ def _run_line(doc: dict) -> str:
             + ('; **quick run**' if doc.get('quick') else '') + '.')
 
 
-def _claims(doc: dict) -> list:
-    rows = doc.get('claims', [])
+def _claims(doc: dict, gates: bool = True) -> list:
+    """The claims table; a variant's rows carry no gate (the gates are the default set-up's)."""
+    rows = [c if gates else dict(c, gate=None, passed=None) for c in doc.get('claims', [])]
     lines = ['| claim | paper | ours | ratio | gate | pass |', '|---|---|---|---|---|---|']
     for c in rows:
         verdict = {None: '', True: 'yes', False: '**no**'}[c['passed']]
@@ -289,12 +291,13 @@ def _why_gap(doc, docs):
     by_speed = {v: np.mean([r['gap_pct'] for r in runs if r['speed_mps'] == v])
                 for v in sorted({r['speed_mps'] for r in runs})}
     per_speed = ', '.join(f'{g:.1f} % at {v:g} m/s' for v, g in by_speed.items())
-    intervals = np.array([r['ms_atcnn_interval_ms'] for r in runs])
-    long_ = intervals >= np.median(intervals)
+    per_interval = ', '.join(
+        f"{np.mean([r['ms_atcnn_interval_ms'] for r in runs if r['speed_mps'] == v]):.0f} ms "
+        f'at {v:g} m/s' for v in by_speed)
     out = [f'mean gap per speed: {per_speed}',
-           f'runs whose MS-ATCNN mean interval is at or above the median '
-           f'({np.median(intervals):.0f} ms) have a mean gap of {gaps[long_].mean():.1f} %, '
-           f'the others {gaps[~long_].mean():.1f} %' if (~long_).any() else '',
+           f'MS-ATCNN holds each host for {per_interval} on average, where the reference '
+           're-decides every 10 ms: the gap grows with the distance a UE covers between its '
+           'updates',
            f'{100 * np.mean(gaps < 0):.0f} % of the runs have a negative gap (paper: about 10 %)']
     return out
 
