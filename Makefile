@@ -74,6 +74,7 @@ models: venv train-venv
 # REPRODUCTION.md (finished trials are cached, so an interrupted run resumes).
 paper: venv
 	$(VENV)/bin/hlwnet experiment all --out results
+	$(VENV)/bin/hlwnet experiment speed --handover-cost --out results
 	$(VENV)/bin/hlwnet experiment reproduction --out results --report REPRODUCTION.md
 
 lint: venv
