@@ -9,6 +9,7 @@ run in ``lb_controller``, and the agents follow its host assignments.
 Every decider is free of numba and torch, so an agent process stays small.
 """
 
+import abc
 import math
 
 import numpy as np
@@ -26,7 +27,7 @@ from hlwnet_ros.policies.sss import JI2024_SSS_RUNTIME_S, sss_hosts
 JI2024_MSNN_RUNTIME_S = 0.000164
 
 
-class Decider:
+class Decider(abc.ABC):
     """One UE's side of a policy.
 
     Attributes:
@@ -44,9 +45,9 @@ class Decider:
         self.params = params
         self.scenario = params.scenario
 
+    @abc.abstractmethod
     def decide(self, obs, ue: int):
         """``(host, next interval s or None)`` of UE ``ue`` on the observation ``obs``."""
-        raise NotImplementedError
 
     def ji2024_runtime_s(self, n_ues: int) -> float:
         """The authors' runtime of one decision (``--runtime-lag ji2024``), seconds."""
