@@ -195,7 +195,7 @@ def _collect(cfg, shard_dir, workers, progress) -> tuple:
     shards = []
     bar = tqdm(total=4 * cfg.per_type, desc=f'msnn labels ({cfg.criterion})', unit='sample',
                disable=not progress, file=sys.stderr)
-    with _pool(workers) as pool:
+    with fork_pool(workers) as pool:
         jobs = ((cfg, k, str(shard_dir)) for k in range(cfg.max_traces))
         for shard in pool.imap(_shard_worker, jobs):
             shards.append(shard)
@@ -210,7 +210,7 @@ def _collect(cfg, shard_dir, workers, progress) -> tuple:
     return shards, counts
 
 
-class _InProcess:
+class InProcessPool:
     """Pool stand-in for ``workers = 1`` (no fork, same order)."""
 
     def __enter__(self):
@@ -224,9 +224,10 @@ class _InProcess:
         return map(fn, items)
 
 
-def _pool(workers: int):
+def fork_pool(workers: int):
+    """A fork pool of ``workers`` processes, or :class:`InProcessPool` for one."""
     if workers <= 1:
-        return _InProcess()
+        return InProcessPool()
     # fork: workers inherit the built channel and ATCNN (_CONTEXT).
     return multiprocessing.get_context('fork').Pool(workers)
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.learning.msnn_dataset import fork_pool
 from hlwnet_ros.learning.msnn_features import FEATURES
 from hlwnet_ros.learning.msnn_inference import AP_TYPES, KIND, MIXED_TYPE, model_name
 
@@ -192,7 +193,7 @@ def train_all(data: dict, data_meta: dict, out_dir, *, what: str = 'all', epochs
     written = []
     bar = tqdm(total=len(jobs), desc=f'train msnn ({criterion})', unit='model',
                disable=not progress, file=sys.stderr)
-    with _pool(workers) as pool:
+    with fork_pool(workers) as pool:
         for (ap_type, ablation), job, (arrays, metrics) in zip(
                 model_jobs(what), jobs, pool.imap(_train_job, jobs)):
             meta = dict(common, ap_type=ap_type, ablation=ablation, features=list(job[3]),
@@ -211,27 +212,6 @@ def _train_job(job) -> tuple:
     x, y, val, features, settings = job
     arrays, metrics, _ = train_one(x, y, val, features, **settings)
     return arrays, metrics
-
-
-class _Serial:
-    """Pool stand-in for one worker (same order, no processes)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    @staticmethod
-    def imap(fn, items):
-        return map(fn, items)
-
-
-def _pool(workers: int):
-    if workers <= 1:
-        return _Serial()
-    import multiprocessing
-    return multiprocessing.get_context('fork').Pool(workers)
 
 
 def add_train_arguments(parser) -> None:
