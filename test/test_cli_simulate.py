@@ -76,6 +76,20 @@ def test_user_centric_policy_runs_without_interval(tmp_path):
     assert json.loads(path.read_text())['config']['interval_s'] is None
 
 
+@pytest.mark.parametrize('criterion', ['paper', 'ji2024'])
+def test_msnn_criterion_flag_equals_the_option(tmp_path, criterion):
+    runs = {}
+    for name, extra in (('flag', ['--msnn-criterion', criterion]),
+                        ('option', ['--option', f'msnn_criterion={criterion}'])):
+        path = tmp_path / f'{name}.json'
+        assert run_cli(['--policy', 'ms-atcnn', '--speed', '5', *BASE, *extra,
+                        '--json', str(path)]) == 0
+        runs[name] = json.loads(path.read_text())
+    assert runs['flag']['config']['policy_options'] == {'msnn_criterion': criterion}
+    assert runs['flag']['throughput_mbps'] == runs['option']['throughput_mbps']
+    assert runs['flag']['mean_update_interval_s'] == runs['option']['mean_update_interval_s']
+
+
 @pytest.mark.parametrize('argv, needle', [
     (['--policy', 'gt', '--interval', '0.4', '--ues', '-3'], '--ues'),
     (['--policy', 'no-such-policy', '--interval', '0.4'], 'no-such-policy'),
@@ -89,6 +103,9 @@ def test_user_centric_policy_runs_without_interval(tmp_path):
     (['--policy', 'gt', '--interval', '0.4', '--trials', '0'], '--trials'),
     (['--policy', 'gt', '--interval', '0.4', '--set', 'no_field=1'], 'no_field'),
     (['--policy', 'gt', '--interval', '0.4', '--option', 'novalue'], '--option'),
+    (['--policy', 'ms-atcnn', '--msnn-criterion', 'ji2024', '--option',
+      'msnn_criterion=paper'], '--msnn-criterion'),
+    (['--policy', 'ms-atcnn', '--msnn-criterion', 'nope'], '--msnn-criterion'),
 ])
 def test_bad_input_names_the_problem(argv, needle, capsys):
     assert run_cli(argv + ['--quiet']) == 2

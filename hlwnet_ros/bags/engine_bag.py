@@ -6,9 +6,9 @@ writes, per step, what the graph's nodes publish (msg_schemas/TOPICS.md): ``/clo
 controller's host assignment), handover events with their AdmitHandover request/response,
 and each UE's step completion; then ``summary.json`` holds exactly what ``hlwnet simulate``
 reports for that trial plus the bag's counts (``decision_runtime_s`` of a user-centric
-policy over the per-UE feedback, as the graph books it, not over the engine's calls). So the bag tooling (info, replay, ``--check``,
-plots) can be exercised and trusted without the node graph: the offline metrics of such a
-bag must equal the engine's.
+policy over the per-UE feedback, as the graph books it, not over the engine's calls). So
+the bag tooling (info, replay, ``--check``, plots) can be exercised and trusted without the
+node graph: the offline metrics of such a bag must equal the engine's.
 """
 
 import numpy as np

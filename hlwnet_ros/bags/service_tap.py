@@ -61,8 +61,8 @@ class ServiceTap:
             reader = DataReader(ctx.participant, topic, qos=dds_qos(SERVICES, user_data))
             condition = ReadCondition(reader, ANY_STATE)
             self._readers.append((reader, condition))  # keep them alive
-            self._keys.append(ctx.add_handler(condition, self._handler(reader, index,
-                                                                      callback)))
+            handler = self._handler(reader, index, callback)
+            self._keys.append(ctx.add_handler(condition, handler))
 
     def _handler(self, reader, index, callback):
         from cyclonedds._clayer import ddspy_take

@@ -46,13 +46,13 @@ class BagSink:
             self.late += 1
             return
         if isinstance(msg, (bytes, bytearray, memoryview)):
-            data, typename = msg, self.types.get(topic) or self.recorder.topics.get(topic)
+            data, typename = msg, self.types.get(topic) or self.recorder.typename_of(topic)
             if typename is None:
                 raise BagError(f'raw bytes on undeclared topic {topic}: pass types= or '
                                'declare it with BagRecorder.add_topic')
         else:
             data, typename = _serialize(msg)
-        if topic not in self.recorder.topics:
+        if self.recorder.typename_of(topic) is None:
             self.recorder.add_topic(topic, typename, self.qos_of(topic))
         self.recorder.write(topic, data)
 

@@ -208,6 +208,11 @@ class BagRecorder:
         """``{topic: type name}`` of the declared topics."""
         return {name: t.typename for name, t in self._topics.items()}
 
+    def typename_of(self, topic):
+        """The type name of a declared ``topic``, or None (cheap: no dict is built)."""
+        declared = self._topics.get(topic)
+        return None if declared is None else declared.typename
+
     # --- messages -----------------------------------------------------------------------
     def write(self, topic, data, log_time_ns=None) -> None:
         """Record one serialized message (CDR, encapsulation header included).

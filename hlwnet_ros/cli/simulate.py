@@ -34,7 +34,9 @@ def add_parser(subparsers):
                    help='update interval of a network-centric policy, seconds (required for '
                         'sss, gt, atcnn; rejected for user-centric policies)')
     p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
-                   dest='options', help='policy option, e.g. msnn_criterion=5 (repeatable)')
+                   dest='options', help='policy option, e.g. msnn_criterion=ji2024 '
+                   '(repeatable)')
+    add_msnn_criterion_flag(p)
     p.add_argument('--ues', type=int, default=50, help='number of UEs, 1..500 (default: 50)')
     p.add_argument('--speed', type=float, default=1.0, metavar='M_PER_S',
                    help='average UE speed in (0, 5] m/s (default: 1)')
@@ -55,6 +57,31 @@ def add_parser(subparsers):
     p.add_argument('--trace', metavar='OUT.npz', help='write the per-step trace to OUT.npz')
     p.add_argument('--quiet', action='store_true', help='no progress bar and no summary')
     p.set_defaults(func=run)
+
+
+def add_msnn_criterion_flag(p) -> None:
+    """``--msnn-criterion``: which shipped MSNN labels ``ms-atcnn`` uses (shared with ``run``)."""
+    p.add_argument('--msnn-criterion', choices=MSNN_CRITERIA, default=None,
+                   help='MSNN models of ms-atcnn: trained on the paper\'s interval-average '
+                        'labels (paper, the default) or the authors\' instantaneous ones '
+                        '(ji2024); the same as --option msnn_criterion=...')
+
+
+#: Label criteria of the shipped MSNN models (MODEL.md section 8.2).
+MSNN_CRITERIA = ('paper', 'ji2024')
+
+
+def policy_options(args) -> dict:
+    """``--option`` items plus ``--msnn-criterion`` (ConfigError when they contradict)."""
+    options = parse_options(args.options)
+    criterion = getattr(args, 'msnn_criterion', None)
+    if criterion is not None:
+        given = options.get('msnn_criterion', criterion)
+        if given != criterion:
+            raise ConfigError(f'--msnn-criterion {criterion} contradicts --option '
+                              f'msnn_criterion={given}')
+        options['msnn_criterion'] = criterion
+    return options
 
 
 def parse_options(items) -> dict:
@@ -83,7 +110,7 @@ def build_config(args):
                      speed_mps=args.speed, mobility=args.mobility, duration_s=args.duration,
                      seed=args.seed, trials=args.trials, condition_info=args.condition_info,
                      runtime_lag=args.runtime_lag, scenario=scenario,
-                     policy_options=parse_options(args.options))
+                     policy_options=policy_options(args))
 
 
 def run(args) -> int:
