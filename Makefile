@@ -54,7 +54,7 @@ demo: venv
 # Regenerate every shipped model from scratch (ATCNN first: the MSNN labels use it).
 models: venv train-venv
 	$(VENV)/bin/hlwnet dataset atcnn --snapshots 16000 --seed 1 --out build/atcnn_ji2024
-	$(VENV)/bin/hlwnet train atcnn --data build/atcnn_ji2024 --epochs 4 --threads 1 \
+	$(VENV)/bin/hlwnet train atcnn --data build/atcnn_ji2024 --epochs 25 --patience 4 --threads 1 \
 		--out hlwnet_ros/models/atcnn_ji2024.npz --log hlwnet_ros/models/atcnn_ji2024_train
 	$(VENV)/bin/hlwnet evaluate atcnn --snapshots 2000 --seed 7 \
 		--json build/atcnn_ji2024_eval.json --card

@@ -43,3 +43,17 @@ def test_sss_bench_writes_a_json_list_of_rows(tmp_path, capsys):
 def test_bad_bench_arguments_exit_2(argv, needle, capsys):
     assert cli_main.main(argv) == 2
     assert needle in capsys.readouterr().err
+
+
+def test_atcnn_bench_rows_numpy_and_torch(tmp_path):
+    pytest.importorskip('torch')
+    out = tmp_path / 'atcnn.json'
+    assert cli_main.main(['bench', 'atcnn', '--quick', '--json', str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert {(r['name'], r['ues']) for r in rows} == {
+        ('atcnn-single', 100), ('atcnn-single', 50), ('atcnn-single-torch', 100),
+        ('atcnn-batched', 100), ('atcnn-batched-torch', 100)}
+    for r in rows:
+        assert r['threads'] == 1 and 0.0 < r['min_us'] <= r['median_us'] <= r['max_us']
+    batched = next(r for r in rows if r['name'] == 'atcnn-batched')
+    assert batched['total_us'] == pytest.approx(batched['median_us'] * 100)

@@ -7,6 +7,10 @@ Rows (``ues`` = 100 UEs, the shipped model, one BLAS/torch thread as in a node p
   call, microseconds per UE (``total_us`` gives the whole call).
 
 Targets: <= 60 us single, <= 5 us per UE batched (paper, MATLAB: 120-184 us per decision).
+
+One more ``atcnn-single`` row at ``ues`` = 50: a single decision reads one (18, 512) float32
+block of first-layer weights per UE, 37 kB each, so at 100 UEs the 3.7 MB of weights no
+longer fit a 2 MB L2 cache and the call becomes memory-bound; at 50 UEs they do.
 """
 
 import numpy as np
@@ -14,6 +18,7 @@ import numpy as np
 from hlwnet_ros.bench.timing import measure, row
 
 N_UES = 100
+HALF_UES = 50
 THREADS = 1
 
 
@@ -50,9 +55,13 @@ def run(quick: bool = False) -> list:
             single_t = measure(torch_fns['single'], repeats=repeats)
             batched = measure(lambda: model.decide_all(sinr, rates), repeats=repeats // 3)
             batched_t = measure(torch_fns['batched'], repeats=repeats // 3)
+            sinr50, rates50 = snapshot(sc, HALF_UES)
+            single50 = measure(lambda: model.decide_one(sinr50, rates50, HALF_UES // 2),
+                               repeats=repeats)
     finally:
         atcnn_torch.set_threads(old)
     return [row('atcnn-single', N_UES, single, threads=THREADS, unit='us per decision'),
+            row('atcnn-single', HALF_UES, single50, threads=THREADS, unit='us per decision'),
             row('atcnn-single-torch', N_UES, single_t, threads=THREADS,
                 unit='us per decision'),
             row('atcnn-batched', N_UES, per_ue(batched), threads=THREADS,
