@@ -252,3 +252,29 @@ def test_qos_compatibility_rules():
     assert qos.compatible(qos.TRANSIENT_LOCAL_TOPOLOGY, qos.RELIABLE_KEEP_ALL)
     assert qos.as_qos(5) == qos.RELIABLE(5)
     assert qos.SERVICES.describe() == 'reliable, volatile, keep_all'
+
+
+def test_a_paused_subscription_keeps_samples_until_asked(cyclone):
+    """Not waking: samples wait in the reader; deliver_pending or resuming delivers them all."""
+    state_type = cyclone.get_message_type('hlwnet_msgs/msg/ChannelState')
+    node = cyclone.Node('ue_agent', argv=[])
+    got = []
+    sub = node.create_subscription(state_type, '/ue_1/channel_state',
+                                   lambda m: got.append(m.step), qos.RELIABLE_KEEP_ALL)
+    pub = node.create_publisher(state_type, '/ue_1/channel_state', qos.RELIABLE_KEEP_ALL)
+    assert matched(node, pub)
+    node.set_subscription_waking(sub, False)
+    node.set_subscription_waking(sub, False)  # idempotent
+    for step in range(3):
+        pub.publish(state_type(step=step, ue_id=1, n_aps=2, sinr_db=[0.0, 1.0],
+                               capacity_mbps=[1.0, 2.0]))
+    node.wait_for(lambda: False, 0.3)  # spinning does not deliver them
+    assert got == []
+    assert node.deliver_pending(sub) == 3 and got == [0, 1, 2]
+    assert node.deliver_pending(sub) == 0
+    pub.publish(state_type(step=3, ue_id=1, n_aps=2, sinr_db=[0.0, 1.0],
+                           capacity_mbps=[1.0, 2.0]))
+    node.wait_for(lambda: False, 0.2)
+    assert got == [0, 1, 2]
+    node.set_subscription_waking(sub, True)
+    assert node.wait_for(lambda: got == [0, 1, 2, 3], 5.0), got

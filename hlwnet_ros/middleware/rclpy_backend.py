@@ -203,6 +203,13 @@ class Node(GraphWaitMixin):
                              throttle_duration_sec=1.0)
         return self._node.create_subscription(msg_type, topic, guarded, to_profile(qos), raw=raw)
 
+    def set_subscription_waking(self, subscription, waking: bool) -> None:
+        """No-op: rclpy's executor delivers every sample as it comes."""
+
+    def deliver_pending(self, subscription) -> int:
+        """0: rclpy's executor has already delivered what arrived."""
+        return 0
+
     def create_service(self, srv_type, srv_name, callback):
         """Service; the response's ``seq`` is filled per server."""
         srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type

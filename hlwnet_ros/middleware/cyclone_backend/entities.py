@@ -144,6 +144,31 @@ class Subscription:
         self._condition = ReadCondition(self._reader, ANY_STATE)
         self._ctx = ctx
         self._key = ctx.add_handler(self._condition, self._on_data)
+        self.waking = True
+        """Whether arriving samples wake the spin loop (see :meth:`set_waking`)."""
+
+    def set_waking(self, waking: bool) -> None:
+        """Stop (or resume) waking the spin loop for this topic's samples.
+
+        While not waking, samples wait in the DDS reader (nothing is lost: its history
+        QoS applies) until :meth:`deliver_pending` or until waking resumes, when the loop
+        delivers them at once. A node that needs a topic only now and then saves a
+        wake-up of its process per sample (each costs tens of microseconds of CPU).
+        """
+        waking = bool(waking)
+        if waking == self.waking:
+            return
+        self.waking = waking
+        if waking:
+            self._ctx.waitset.attach(self._condition, self._key)
+        else:
+            self._ctx.waitset.detach(self._key)
+
+    def deliver_pending(self) -> int:
+        """Deliver every sample waiting in the reader now; returns how many were taken."""
+        before = self.received
+        self._on_data()
+        return self.received - before
 
     def _on_data(self):
         samples = ddspy_take(self._ref, ANY_STATE, TAKE_BATCH)

@@ -130,6 +130,14 @@ class Node(GraphWaitMixin):
         self._register(readers=[sub.gid])
         return sub
 
+    def set_subscription_waking(self, subscription, waking: bool) -> None:
+        """Whether ``subscription``'s samples wake the spin loop (see ``Subscription``)."""
+        subscription.set_waking(waking)
+
+    def deliver_pending(self, subscription) -> int:
+        """Run ``subscription``'s callback for every sample waiting now; returns the count."""
+        return subscription.deliver_pending()
+
     def create_service(self, srv_type, srv_name, callback):
         """Service calling ``callback(request, response) -> response``."""
         srv = Service(self.context, self._logger, self._srv_type(srv_type),
