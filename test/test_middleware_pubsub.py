@@ -278,3 +278,29 @@ def test_a_paused_subscription_keeps_samples_until_asked(cyclone):
     assert got == [0, 1, 2]
     node.set_subscription_waking(sub, True)
     assert node.wait_for(lambda: got == [0, 1, 2, 3], 5.0), got
+
+
+def test_sim_time_without_timers_is_current_in_callbacks(mw):
+    """/clock need not wake a node without sim-time timers, yet callbacks see its latest value."""
+    clock_type = mw.get_message_type('rosgraph_msgs/msg/Clock')
+    time_type = mw.get_message_type('builtin_interfaces/msg/Time')
+    step_type = mw.get_message_type('hlwnet_msgs/msg/StepDone')
+    sim = mw.Node('room_sim', argv=[])
+    agent = mw.Node('ap_1', argv=['--ros-args', '-p', 'use_sim_time:=true'])
+    seen = []
+    agent.create_subscription(step_type, '/hlwnet/ues_done',
+                              lambda m: seen.append((m.step, agent.get_clock().now())),
+                              qos.RELIABLE_KEEP_ALL)
+    clock = sim.create_publisher(clock_type, '/clock', qos.BEST_EFFORT_CLOCK)
+    done = sim.create_publisher(step_type, '/hlwnet/ues_done', qos.RELIABLE_KEEP_ALL)
+    assert agent.wait_for(lambda: clock.get_subscription_count() >= 1
+                          and done.get_subscription_count() >= 1, 5.0)
+    for step in range(1, 6):
+        ns = step * 10_000_000
+        clock.publish(clock_type(clock=time_type(sec=0, nanosec=ns)))
+        sim.wait_for(lambda: False, 0.05)  # the /clock sample reaches the agent's reader
+        done.publish(step_type(step=step))
+        assert agent.wait_for(lambda s=step: len(seen) == s, 5.0)
+    assert seen == [(s, s * 10_000_000) for s in range(1, 6)]
+    clock.publish(clock_type(clock=time_type(sec=1, nanosec=0)))
+    assert agent.wait_for(lambda: agent.get_clock().now() == 1_000_000_000, 2.0)

@@ -23,11 +23,17 @@ def to_msg(ns: int, time_type):
 
 
 class TimeSource:
-    """The latest ``/clock`` value shared by every sim-time node of a process."""
+    """The latest ``/clock`` value shared by every sim-time node of a process.
 
-    def __init__(self):
+    ``refresh`` (set by a backend) pulls ``/clock`` samples that have arrived but not been
+    delivered yet, so :meth:`Clock.now` is current even when ``/clock`` does not wake the
+    spin loop.
+    """
+
+    def __init__(self, refresh=None):
         self.ns = 0
         self.received = False
+        self.refresh = refresh
 
     def update(self, ns: int) -> None:
         """Record a ``/clock`` reading."""
@@ -54,8 +60,11 @@ class Clock:
 
     def now(self) -> int:
         """Current time, ns since the epoch (wall) or since the simulation start (sim)."""
-        if self._source is not None:
-            return self._source.ns
+        source = self._source
+        if source is not None:
+            if source.refresh is not None:
+                source.refresh()
+            return source.ns
         return time.time_ns()
 
     def now_msg(self):

@@ -104,18 +104,37 @@ class Context:
         return self.graph
 
     def sim_time_source(self, logger):
-        """The shared ``/clock`` time source (subscribes to ``/clock`` on first use)."""
+        """The shared ``/clock`` time source (subscribes to ``/clock`` on first use).
+
+        ``/clock`` comes every simulation step to every sim-time node; waking each process
+        for it costs more CPU than anything else a lockstep step asks of most nodes. So the
+        reader only wakes the loop while a sim-time timer waits on it
+        (:meth:`clock_wakes_loop`); otherwise its samples are taken before every dispatch
+        and whenever a sim-time clock is read, so callbacks and ``now()`` see the latest
+        ``/clock`` as if it had been delivered on arrival.
+        """
         if self.time_source is None:
             from hlwnet_ros.middleware.clock import TimeSource, from_msg
             from hlwnet_ros.middleware.cyclone_backend.entities import Subscription
             from hlwnet_ros.middleware.qos import BEST_EFFORT_CLOCK
-            source = TimeSource()
             clock_type = self.registry.message_class('rosgraph_msgs/msg/Clock')
             self._clock_sub = Subscription(self, logger, clock_type, '/clock',
                                            lambda msg: source.update(from_msg(msg.clock)),
                                            BEST_EFFORT_CLOCK)
+            source = TimeSource(refresh=self._refresh_clock)
             self.time_source = source
+            self._clock_sub.set_waking(False)
         return self.time_source
+
+    def clock_wakes_loop(self) -> None:
+        """Let ``/clock`` wake the loop from now on (a sim-time timer needs it)."""
+        if self._clock_sub is not None:
+            self._clock_sub.set_waking(True)
+
+    def _refresh_clock(self) -> None:
+        sub = self._clock_sub
+        if sub is not None and not sub.waking and self.ok:
+            sub.deliver_pending()
 
     def clock_reader_gid(self) -> bytes:
         """GUID of the shared ``/clock`` reader (listed under every sim-time node)."""
@@ -154,6 +173,8 @@ class Context:
 
     def _dispatch(self, keys) -> bool:
         worked = False
+        if keys and self._clock_sub is not None:
+            self._refresh_clock()  # callbacks see the sim time of the latest /clock
         for key in keys:
             if key == GUARD_KEY:
                 self._guard.take()

@@ -25,6 +25,8 @@ class Timer:
         self._due = clock.now() + self.timer_period_ns
         self._last_error = 0.0
         ctx.timers.append(self)
+        if self.uses_sim_time:
+            ctx.clock_wakes_loop()  # a sim-time timer advances only when /clock arrives
 
     def time_until_next_call_ns(self) -> int:
         """Nanoseconds until the next call on this timer's clock."""
