@@ -70,11 +70,17 @@ models: venv train-venv
 	$(VENV)/bin/python -m hlwnet_ros.learning.train_rnn --data build/msnn/paper_train \
 		--per-type 2000 --out hlwnet_ros/models/rnn_ji2024.npz --no-progress
 
-# Every experiment of the paper with the default trial counts into results/, then
-# REPRODUCTION.md (finished trials are cached, so an interrupted run resumes).
+# Every experiment of the paper with the default trial counts into results/, the
+# handover-cost variant, MS-ATCNN with the ji2024-criterion MSNN (the labels that track
+# Table III), then REPRODUCTION.md (finished trials are cached, so an interrupted run
+# resumes).
 paper: venv
 	$(VENV)/bin/hlwnet experiment all --out results
 	$(VENV)/bin/hlwnet experiment speed --handover-cost --out results
+	for e in update-schemes speed ues gap-cdf; do \
+		$(VENV)/bin/hlwnet experiment $$e --option msnn_criterion=ji2024 \
+			--suffix ji2024-labels --out results || exit 1; \
+	done
 	$(VENV)/bin/hlwnet experiment reproduction --out results --report REPRODUCTION.md
 
 lint: venv

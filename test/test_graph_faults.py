@@ -69,7 +69,10 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     assert 'ue_2' in outcome.message
     with BagReader(tmp_path) as bag:
         thr = [m.throughput_mbps for _, _, m in bag.messages([topics.THROUGHPUT])]
-    assert len(thr) == 100 and all(row[2] == 0.0 for row in thr[15:])
+    # zero from the step it was declared lost (a loaded host may deliver step 10's
+    # throughput to the killing probe a few steps late, so that step is not fixed)
+    lost_at = graph['room_sim']['lost']['ue_2']
+    assert lost_at < 90 and len(thr) == 100 and all(row[2] == 0.0 for row in thr[lost_at:])
     assert any(row[2] > 0.0 for row in thr[:10])
     assert open_with_rosbags(tmp_path) == summary['messages']
 

@@ -61,8 +61,10 @@ def test_a_composed_run_records_a_complete_bag(domain, tmp_path, capsys):
     assert summary['messages'] == sum(by_topic.values()) == open_with_rosbags(out)
     assert_latency_table(summary['signalling_latency_ms'])
     assert_latency_table(summary['signalling_latency_sim_ms'])
-    assert summary['signalling_attempts'] >= 6  # at least every UE's initial association
-    assert summary['signalling_latency_ms']['end_to_end']['p50'] > 0
+    assert summary['initial_associations'] == 6  # one per UE, apart from the handovers
+    assert summary['signalling_attempts'] >= summary['handovers']['total']
+    if summary['signalling_attempts']:
+        assert summary['signalling_latency_ms']['end_to_end']['p50'] > 0
     assert summary['signalling_latency_sim_ms']['end_to_end']['p99'] == 0.0  # lockstep
     capsys.readouterr()
     assert hlwnet(['bag', 'info', str(out)]) == 0
@@ -83,18 +85,32 @@ class _Event:
 
 
 def test_signalling_legs_from_the_stamps():
-    """Each leg is the difference of its two stamps; no old AP: end-to-end at the response."""
+    """Each leg is the difference of its two stamps; an old AP that never released: no e2e."""
     lat = SignallingLatency()
     ms = 1_000_000
     lat.add(_Event(3, 10 * ms, 11 * ms, 13 * ms, 16 * ms, 20 * ms))
-    lat.add(_Event(-1, 10 * ms, 12 * ms, 12 * ms, 15 * ms, 0))
+    lat.add(_Event(4, 10 * ms, 12 * ms, 12 * ms, 15 * ms, 0))
+    lat.add(_Event(-1, 10 * ms, 12 * ms, 12 * ms, 15 * ms, 0))  # initial: counted apart
     wall = lat.wall_ms
     assert wall['request'] == [1.0, 2.0] and wall['admit'] == [2.0, 0.0]
     assert wall['response'] == [3.0, 3.0] and wall['release'] == [4.0]
-    assert wall['end_to_end'] == [10.0, 5.0]
+    assert wall['end_to_end'] == [10.0] and lat.initial_associations == 1
     assert_latency_table(lat.summary_ms())
+    # no sim stamps on these events: every sim leg reads 0
     assert lat.summary_sim_ms()['end_to_end'] == {'p50': 0.0, 'p90': 0.0, 'p99': 0.0}
     assert SignallingLatency().summary_ms()['admit']['p99'] == 0.0
+
+
+def test_sim_legs_come_from_the_sim_stamps_and_step_zero_counts():
+    """Sim time 0 is a real stamp: the legs happened because their wall stamps are set."""
+    ms = 1_000_000
+    ev = _Event(3, 10 * ms, 11 * ms, 13 * ms, 16 * ms, 20 * ms)
+    (ev.request_sent_sim, ev.ap_received_sim, ev.ap_committed_sim, ev.response_received_sim,
+     ev.old_ap_released_sim) = [_Stamp(ns) for ns in (0, 0, 50 * ms, 50 * ms, 50 * ms)]
+    lat = SignallingLatency()
+    lat.add(ev)
+    assert lat.sim_ms['admit'] == [50.0] and lat.sim_ms['request'] == [0.0]
+    assert lat.sim_ms['end_to_end'] == [50.0] and lat.sim_ms['release'] == [0.0]
 
 
 PUBLISHER = r'''

@@ -35,6 +35,16 @@ CASES = [
      'needs an update interval > 0 s'),
     ('metrics_recorder', 'MetricsRecorder', ['-p', 'scenario:=nowhere'],
      "unknown scenario 'nowhere'"),
+    ('room_sim', 'RoomSim', ['-p', 'signalling_delay_s:=0.001', '-p',
+                             'signalling_jitter_s:=0.002'], 'must not exceed the delay'),
+    ('ue_agent', 'UeAgent', ['-p', 'ue_id:=0', '-p', 'mode:=fast'],
+     'must be one of lockstep, realtime'),
+    ('room_sim', 'RoomSim', ['-p', 'mode:=realtime', '-p', 'runtime_lag:=measured'],
+     'in realtime mode the runtime delays a decision for real'),
+    ('room_sim', 'RoomSim', ['-p', 'mode:=realtime', '-p', 'use_sim_time:=true'],
+     'room_sim paces the steps by the wall clock'),
+    ('access_point', 'AccessPoint', ['-p', 'ap_id:=0', '-p', 'mode:=realtime', '-p',
+                                     'rtf:=0.0'], "parameter 'rtf'"),
 ]
 
 

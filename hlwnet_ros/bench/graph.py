@@ -1,13 +1,22 @@
-"""``hlwnet bench graph``: a lockstep MS-ATCNN run of the node graph, one process per node.
+"""``hlwnet bench graph``: the MS-ATCNN node graph, lockstep and realtime.
 
-Full: 50 UEs + 17 APs + room_sim + metrics_recorder (69 processes), 10 s at 5 m/s
-(1000 steps); ``--quick``: 6 UEs, 1 s. The row reports ``discovery_s`` (start of the
-processes to the whole graph matched), ``lockstep_wall_s`` (step 0 to the last step),
-``steps_per_s``, the per-step wall time (``median_us`` ...) and ``rss_mb`` (peak RSS, max
-per node kind). Targets on 2 cores: <= 60 s of lockstep for the full run, <= 80 MB per
-UE agent.
+Rows (``--quick``: small and short variants of each):
 
-Without trained MSNN models in ``hlwnet_ros/models`` the run uses placeholder MSNNs (fixed
+* ``graph-lockstep``: 50 UEs + 17 APs + room_sim + metrics_recorder (69 processes), 10 s
+  at 5 m/s (1000 steps). It reports ``discovery_s`` (start of the processes to the whole
+  graph matched), ``lockstep_wall_s`` (step 0 to the last step), ``steps_per_s``, the
+  per-step wall time (``median_us`` ...) and ``rss_mb`` (peak RSS, max per node kind).
+  Targets on 2 cores: <= 60 s of lockstep for the full run, <= 80 MB per UE agent.
+* ``graph-realtime``: 20 UEs, one process per node, 30 s at rtf 1.0;
+* ``graph-realtime-compose``: 50 UEs, every node in one process, 30 s at rtf 1.0.
+
+A realtime row reports ``rtf_achieved``, ``late_step_fraction`` (steps whose work was not
+done by their wall-clock deadline, :mod:`hlwnet_ros.nodes.realtime_pacing`), the handover
+signalling end-to-end latency ``handover_e2e_p50_ms`` / ``_p99_ms`` (wall clock, initial
+associations excluded), the UE steps skipped, and the CPU seconds of the run per node kind.
+Targets: rtf 1.0 held with <= 1 % late steps; e2e p50 <= 2 ms, p99 <= 10 ms on loopback.
+
+Without trained MSNN models in ``hlwnet_ros/models`` the runs use placeholder MSNNs (fixed
 random weights, written to a temporary folder) so the graph's cost can still be measured;
 the row says so (``msnn``).
 """
@@ -17,9 +26,17 @@ from pathlib import Path
 
 FULL = {'ues': 50, 'duration_s': 10.0}
 QUICK = {'ues': 6, 'duration_s': 1.0}
+#: Realtime rows: (name, compose, full size, quick size).
+REALTIME = (('graph-realtime', False, {'ues': 20, 'duration_s': 30.0},
+             {'ues': 4, 'duration_s': 2.0}),
+            ('graph-realtime-compose', True, {'ues': 50, 'duration_s': 30.0},
+             {'ues': 10, 'duration_s': 2.0}))
 SPEED_MPS = 5.0
+RTF = 1.0
 TARGET_LOCKSTEP_S = 60.0
 TARGET_AGENT_RSS_MB = 80.0
+TARGET_LATE_FRACTION = 0.01
+TARGET_E2E_P50_MS, TARGET_E2E_P99_MS = 2.0, 10.0
 
 
 def placeholder_msnn(folder, scenario) -> Path:
@@ -53,34 +70,71 @@ def _msnn_options(scenario, tmp) -> tuple:
 
 
 def run(quick: bool = False, compose: bool = False) -> list:
-    """One benchmark row (see the module docstring)."""
+    """The lockstep row and the two realtime rows (see the module docstring)."""
+    rows = [lockstep_row(quick, compose)]
+    for name, composed, full, small in REALTIME:
+        rows.append(realtime_row(name, composed, small if quick else full, quick))
+    return rows
+
+
+def _graph_run(size: dict, **opts):
+    """One MS-ATCNN graph run of ``size``; ``(cfg, outcome)``."""
     from hlwnet_ros.engine.run_config import RunConfig
     from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
     from hlwnet_ros.scenario import PRESETS
-    size = QUICK if quick else FULL
     with tempfile.TemporaryDirectory(prefix='hlwnet-bench-graph-') as tmp:
         options, msnn = _msnn_options(PRESETS['ji2024'], Path(tmp) / 'msnn')
         cfg = RunConfig(policy='ms-atcnn', ues=size['ues'], speed_mps=SPEED_MPS,
                         duration_s=size['duration_s'], seed=1, policy_options=options)
-        outcome = run_graph(cfg, RunOptions(out_dir=str(Path(tmp) / 'run'), compose=compose),
+        outcome = run_graph(cfg, RunOptions(out_dir=str(Path(tmp) / 'run'), **opts),
                             log=lambda text: None)
+    return cfg, outcome, msnn
+
+
+def _common(name, cfg, outcome, msnn) -> dict:
     graph = (outcome.summary or {}).get('graph', {})
     sim = graph.get('room_sim') or {}
     step_us = sim.get('step_wall_us') or {}
-    rss = {kind: v['max_mb'] for kind, v in graph.get('rss_mb_by_kind', {}).items()}
     latency = (outcome.summary or {}).get('signalling_latency_ms', {}).get('end_to_end', {})
-    return [{
-        'name': 'graph-lockstep' + ('-compose' if compose else ''), 'ues': cfg.ues,
+    return {
+        'name': name, 'ues': cfg.ues,
         'median_us': step_us.get('median') or float('nan'),
         'min_us': step_us.get('min') or float('nan'),
         'max_us': step_us.get('max') or float('nan'),
         'exit_code': outcome.exit_code, 'message': outcome.message,
-        'processes': graph.get('processes'), 'steps': cfg.n_steps,
-        'discovery_s': graph.get('discovery_s'), 'lockstep_wall_s': graph.get('lockstep_wall_s'),
-        'steps_per_s': graph.get('steps_per_s'), 'rss_mb': rss, 'msnn': msnn,
-        'startup_cpu_s': graph.get('startup_cpu_s'), 'lockstep_cpu_s': graph.get('run_cpu_s'),
-        'lockstep_cpu_s_by_kind': graph.get('run_cpu_s_by_kind'),
-        'target_lockstep_s': None if quick else TARGET_LOCKSTEP_S,
-        'target_agent_rss_mb': TARGET_AGENT_RSS_MB,
+        'processes': graph.get('processes'), 'steps': cfg.n_steps, 'msnn': msnn,
+        'discovery_s': graph.get('discovery_s'), 'run_wall_s': graph.get('lockstep_wall_s'),
+        'steps_per_s': graph.get('steps_per_s'),
+        'rss_mb': {kind: v['max_mb'] for kind, v in graph.get('rss_mb_by_kind', {}).items()},
+        'startup_cpu_s': graph.get('startup_cpu_s'), 'run_cpu_s': graph.get('run_cpu_s'),
+        'run_cpu_s_by_kind': graph.get('run_cpu_s_by_kind'),
         'handover_e2e_p50_ms': latency.get('p50'), 'handover_e2e_p99_ms': latency.get('p99'),
-    }]
+        'handovers': (outcome.summary or {}).get('signalling_attempts'),
+    }
+
+
+def lockstep_row(quick: bool = False, compose: bool = False) -> dict:
+    """The lockstep row (its keys as before: ``lockstep_wall_s``, ``lockstep_cpu_s``...)."""
+    cfg, outcome, msnn = _graph_run(QUICK if quick else FULL, compose=compose)
+    row = _common('graph-lockstep' + ('-compose' if compose else ''), cfg, outcome, msnn)
+    row.update(lockstep_wall_s=row['run_wall_s'], lockstep_cpu_s=row['run_cpu_s'],
+               lockstep_cpu_s_by_kind=row['run_cpu_s_by_kind'],
+               target_lockstep_s=None if quick else TARGET_LOCKSTEP_S,
+               target_agent_rss_mb=TARGET_AGENT_RSS_MB)
+    return row
+
+
+def realtime_row(name: str, compose: bool, size: dict, quick: bool = False) -> dict:
+    """One realtime row: paced at :data:`RTF`, how well it held and how fast handovers were."""
+    cfg, outcome, msnn = _graph_run(size, compose=compose, mode='realtime', rtf=RTF)
+    row = _common(name, cfg, outcome, msnn)
+    graph = (outcome.summary or {}).get('graph', {})
+    wall = row['run_wall_s'] or float('nan')
+    row.update(
+        rtf_target=RTF, rtf_achieved=graph.get('rtf_achieved'),
+        late_steps=graph.get('late_steps'), late_step_fraction=graph.get('late_step_fraction'),
+        ue_steps_skipped=graph.get('ue_steps_skipped'),
+        cpu_cores_by_kind={k: v / wall for k, v in (row['run_cpu_s_by_kind'] or {}).items()},
+        target_late_fraction=None if quick else TARGET_LATE_FRACTION,
+        target_e2e_p50_ms=TARGET_E2E_P50_MS, target_e2e_p99_ms=TARGET_E2E_P99_MS)
+    return row

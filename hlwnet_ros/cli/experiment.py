@@ -17,7 +17,7 @@ from hlwnet_ros.errors import ConfigError
 #: Experiment names (the keys of ``hlwnet_ros.experiments.EXPERIMENTS``), kept here so that
 #: ``hlwnet --help`` need not import the experiments package.
 NAMES = ('update-schemes', 'speed', 'ues', 'gap-cdf', 'intervals', 'robustness', 'runtime',
-         'ablation')
+         'ablation', 'signalling')
 
 DESCRIPTION = (
     'Run one experiment of the paper and write DIR/NAME.json, .csv, .png (the figure redrawn '
@@ -25,7 +25,9 @@ DESCRIPTION = (
     'Trials fan out over a local process pool, or over a Dask cluster with --scheduler; '
     'finished trials are cached (keyed by config and code version) so an interrupted run '
     'resumes. `all` runs every experiment, `reproduction` writes REPRODUCTION.md from the '
-    'JSON files in DIR. Experiments: ' + ', '.join(NAMES) + '.')
+    'JSON files in DIR. Experiments: ' + ', '.join(NAMES) + ' (signalling, beyond the '
+    'paper: throughput and handovers vs an emulated backhaul signalling delay, lockstep '
+    'node-graph runs).')
 
 
 def add_parser(subparsers):
@@ -117,7 +119,11 @@ def run_experiment(name: str, args, runner) -> tuple:
     doc['wall_s'] = wall_s
     doc['trial_cpu_s'] = runner.cpu_s - cpu_before
     doc['quick'] = bool(args.quick)
-    return doc, write_all(args.out, doc, module.PLOT), wall_s
+    paths = write_all(args.out, doc, module.PLOT)
+    extra = getattr(module, 'write_extra', None)  # e.g. a figure with a second panel
+    if extra is not None:
+        paths += [p for p in extra(args.out, doc) if p not in paths]
+    return doc, paths, wall_s
 
 
 def _check(args) -> None:

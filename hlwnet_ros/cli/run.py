@@ -6,12 +6,15 @@ Example::
         --mode lockstep --out bags/demo
 
 Takes the scenario, policy, mobility, seed and condition-information flags of
-``hlwnet simulate`` with the same defaults (except ``--ues``, 20 here). Exit codes: 0 every
+``hlwnet simulate`` with the same defaults (except ``--ues``, 20 here). ``--mode realtime
+--rtf R`` paces the simulator by the wall clock; ``--signalling-delay 5ms[:2ms]`` delays
+each handover admission at its target AP (docs/node_graph.md). Exit codes: 0 every
 node ran to the end; 1 the run failed; 2 a bad flag; 3 the run completed degraded (a node
 was lost; ``<out>/summary.json`` says which).
 """
 
 import argparse
+import math
 import time
 
 DESCRIPTION = (
@@ -19,15 +22,18 @@ DESCRIPTION = (
     'install): room_sim, one access_point per AP, one ue_agent per UE, lb_controller for '
     'network-centric policies such as gt, and metrics_recorder, each its own process '
     '(--compose: all in one). Waits until every node and endpoint is discovered, runs in '
-    'lockstep (the simulator advances when every node has finished the step), stops the '
-    'nodes and prints a summary. With oracle condition information and ideal runtime lag '
-    'it reproduces `hlwnet simulate` (same seed). Writes OUT/summary.json (the keys of '
-    "`hlwnet simulate --json` plus a 'graph' section), OUT/params.yaml and OUT/logs/*.log.")
+    'lockstep (the simulator advances when every node has finished the step) or in realtime '
+    '(--mode realtime: the wall clock paces the steps at --rtf, decisions take effect when '
+    'their messages arrive), stops the nodes and prints a summary. In lockstep with oracle '
+    'condition information and ideal runtime lag it reproduces `hlwnet simulate` (same '
+    'seed). --signalling-delay emulates a backhaul delay of each handover admission. '
+    "Writes OUT/summary.json (the keys of `hlwnet simulate --json` plus a 'graph' section), "
+    'OUT/params.yaml and OUT/logs/*.log.')
 
 #: Flags shared with ``hlwnet simulate`` (same names, defaults and meaning).
 SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--ues',
                 '--speed', '--mobility', '--duration', '--seed', '--condition-info',
-                '--runtime-lag')
+                '--runtime-lag', '--msnn-criterion')
 DEFAULT_UES = 20
 
 
@@ -58,6 +64,8 @@ def add_scenario_flags(p, ues_default: int) -> None:
     p.add_argument('--runtime-lag', default='ideal', choices=('ideal', 'measured', 'ji2024'),
                    help='delay from snapshot to effect: none, our measured runtime, or the '
                         "authors' runtimes (default: ideal)")
+    from hlwnet_ros.cli.simulate import add_msnn_criterion_flag
+    add_msnn_criterion_flag(p)
 
 
 def add_parser(subparsers):
@@ -65,9 +73,18 @@ def add_parser(subparsers):
     p = subparsers.add_parser('run', help='run the simulation as a ROS 2 node graph',
                               description=DESCRIPTION)
     add_scenario_flags(p, DEFAULT_UES)
-    p.add_argument('--mode', default='lockstep', choices=('lockstep',),
+    p.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='lockstep: the simulator advances a step when every node has '
-                        'finished it (default)')
+                        'finished it (default; equals `hlwnet simulate`); realtime: the '
+                        'wall clock paces the steps and decisions take effect when their '
+                        'messages arrive')
+    p.add_argument('--rtf', type=float, default=None, metavar='R',
+                   help='realtime: target real-time factor, sim seconds per wall second '
+                        '(default: 1)')
+    p.add_argument('--signalling-delay', default=None, metavar='DELAY[:JITTER]',
+                   help='emulated backhaul delay of each handover admission at the target '
+                        'AP, e.g. 5ms or 5ms:2ms (jitter uniform +/-, seeded); a bare number '
+                        'is ms; sim time in lockstep, wall time in realtime (default: 0)')
     p.add_argument('--out', metavar='DIR', default=None,
                    help='output folder (default: bags/run_YYYYmmdd_HHMMSS)')
     p.add_argument('--compose', action='store_true',
@@ -99,9 +116,21 @@ def options_from(args):
                         ('--run-timeout', args.run_timeout)):
         if value is not None and not value > 0:
             raise ConfigError(f'{flag} must be > 0 seconds; got {value}')
+    mode, rtf = getattr(args, 'mode', 'lockstep'), getattr(args, 'rtf', None)
+    if rtf is not None and mode != 'realtime':
+        raise ConfigError('--rtf applies to --mode realtime only')
+    rtf = 1.0 if rtf is None else rtf
+    if not (rtf > 0 and math.isfinite(rtf)):
+        raise ConfigError(f'--rtf must be a finite number > 0; got {rtf}')
+    if mode == 'realtime' and args.runtime_lag != 'ideal':
+        raise ConfigError(f'--runtime-lag {args.runtime_lag}: in --mode realtime the '
+                          "decisions' runtime delays them for real; leave --runtime-lag ideal")
+    from hlwnet_ros.nodes.signalling_delay import parse_signalling_delay
+    delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
     check_out_dir(out)
-    return RunOptions(out_dir=out, compose=args.compose,
+    return RunOptions(out_dir=out, compose=args.compose, mode=mode, rtf=rtf,
+                      signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
                       step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)
 
@@ -110,8 +139,8 @@ def run(args) -> int:
     """Handle ``hlwnet run``; returns the exit code."""
     import sys
     from hlwnet_ros.graph.orchestrator import format_table, run_graph
-    cfg = build_config(args)
     opts = options_from(args)
+    cfg = build_config(args)
     log = (lambda *a, **k: None) if args.quiet else (lambda text: print(text, flush=True))
     outcome = run_graph(cfg, opts, log=log)
     if not args.quiet and outcome.summary is not None:

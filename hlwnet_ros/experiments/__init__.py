@@ -17,4 +17,5 @@ EXPERIMENTS = {
     'robustness': 'hlwnet_ros.experiments.robustness',
     'runtime': 'hlwnet_ros.experiments.runtime',
     'ablation': 'hlwnet_ros.experiments.ablation',
+    'signalling': 'hlwnet_ros.experiments.signalling',
 }

@@ -26,6 +26,8 @@ CAPTIONS = {
     'robustness': 'Fig. 12b, robustness against mobility models',
     'runtime': 'Fig. 13, algorithm runtime vs the number of UEs',
     'ablation': 'Figs. 6-8, AP classification and input ablation',
+    'signalling': 'Throughput and handovers vs the handover signalling delay (node graph; '
+                  'not in the paper)',
 }
 #: The issue's budget for `make paper` on 2 cores, seconds.
 BUDGET_S = 3600.0
@@ -108,7 +110,7 @@ def _summary(docs: dict) -> list:
                 verdict = {None: 'n/a', True: 'yes', False: '**no**'}[c['passed']]
                 lines.append(f'| {name} | {c["label"]} | {_f(c["ours"])} | {c["gate"]} | '
                              f'{verdict} |')
-    full = [d for n, d in docs.items() if n in CAPTIONS and not d.get('quick')]  # make paper
+    full = [d for d in docs.values() if not d.get('quick')]  # what make paper ran, variants too
     total = sum(d.get('wall_s', 0.0) for d in full)
     cpu = sum(d.get('trial_cpu_s') or 0.0 for d in full)
     serial = sum(d.get('wall_s', 0.0) for d in full if d['name'] in SERIAL)

@@ -28,6 +28,9 @@ from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.run_params import params_from_config
 
 EXIT_OK, EXIT_FAILED, EXIT_DEGRADED = 0, 1, 3
+#: room_sim.json keys copied into the summary's graph section (``mode`` comes from here).
+MODE_KEYS = ('rtf_target', 'rtf_achieved', 'late_steps', 'late_step_fraction',
+             'ue_steps_skipped')
 PROBE_NODE = 'hlwnet_orchestrator'
 POLL_S = 0.1
 
@@ -38,6 +41,13 @@ class RunOptions:
 
     out_dir: str
     compose: bool = False
+    mode: str = 'lockstep'
+    """``lockstep`` (the simulator waits for every node) or ``realtime`` (wall clock)."""
+    rtf: float = 1.0
+    """Realtime: target real-time factor."""
+    signalling_delay_s: float = 0.0
+    """Emulated backhaul delay of a handover admission (``--signalling-delay``)."""
+    signalling_jitter_s: float = 0.0
     discovery_timeout_s: float = 120.0
     step_timeout_s: float = 30.0
     run_timeout_s: Optional[float] = None
@@ -63,9 +73,13 @@ class RunOutcome:
 
 def write_params(cfg, opts: RunOptions, path: Path) -> None:
     """The ROS 2 params file of the run (shared values under ``/**``)."""
+    # realtime nodes keep wall clocks: room_sim paces by it, delayed replies wait on it
     shared = params_from_config(cfg, step_timeout_s=float(opts.step_timeout_s),
-                                expect_recorder=True, use_sim_time=True,
+                                expect_recorder=True, use_sim_time=opts.mode == 'lockstep',
                                 output_dir=str(Path(opts.out_dir).resolve()),
+                                mode=opts.mode, rtf=float(opts.rtf),
+                                signalling_delay_s=float(opts.signalling_delay_s),
+                                signalling_jitter_s=float(opts.signalling_jitter_s),
                                 **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
@@ -136,7 +150,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         if problem:
             return _fail(procs, problem)
         log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
-            f'{cfg.n_steps} lockstep steps')
+            f'{cfg.n_steps} {opts.mode} steps')
         if opts.on_discovered is not None:
             opts.on_discovered(probe)
         run_start = time.monotonic()
@@ -240,7 +254,7 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
     lost = dict((sim or {}).get('lost', {}))
     early = {p.name: p.returncode for p in procs if p.stopped_by is None
              and p.name not in (topics.SIM_NODE, topics.RECORDER_NODE, 'hlwnet_compose')}
-    graph = {'mode': 'lockstep', 'compose': opts.compose, 'processes': len(procs),
+    graph = {'mode': opts.mode, 'compose': opts.compose, 'processes': len(procs),
              'discovery_s': timings.get('discovery_s'), 'run_s': timings.get('run_s'),
              'startup_cpu_s': timings.get('startup_cpu_s'),
              'run_cpu_s': timings.get('run_cpu_s'),
@@ -248,6 +262,9 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
              'steps_per_s': (sim or {}).get('steps_per_s'), 'room_sim': sim,
              'nodes_lost': sorted(set(lost) | set(early)), 'nodes': nodes,
              'rss_mb_by_kind': rss_by_kind(procs), 'run_cpu_s_by_kind': cpu_by_kind(procs)}
+    graph.update({key: (sim or {}).get(key) for key in MODE_KEYS})
+    graph['signalling_delay_ms'] = opts.signalling_delay_s * 1e3
+    graph['signalling_jitter_ms'] = opts.signalling_jitter_s * 1e3
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'
         return RunOutcome(EXIT_FAILED, summary, message, procs)
@@ -315,9 +332,20 @@ def format_table(outcome: RunOutcome) -> str:
         g = s.get('graph', {})
         lines += ['', format_summary(s)]
         if g.get('lockstep_wall_s') is not None:
-            lines.append(f"graph         discovery {g['discovery_s']:.1f} s, lockstep "
+            lines.append(f"graph         discovery {g['discovery_s']:.1f} s, {g['mode']} "
                          f"{g['lockstep_wall_s']:.1f} s ({g['steps_per_s']:.0f} steps/s); "
                          f"lost: {', '.join(g['nodes_lost']) or 'none'}")
+        if g.get('mode') == 'realtime' and g.get('rtf_achieved') is not None:
+            lines.append(f"realtime      rtf target {g['rtf_target']:g}, achieved "
+                         f"{g['rtf_achieved']:.3f}; late steps {g['late_steps']} "
+                         f"({100 * g['late_step_fraction']:.1f} %); UE steps skipped "
+                         f"{g['ue_steps_skipped']}")
+        if g.get('signalling_delay_ms'):
+            e2e = s.get('signalling_latency_ms', {}).get('end_to_end', {})
+            sim = s.get('signalling_latency_sim_ms', {}).get('end_to_end', {})
+            lines.append(f"signalling    delay {g['signalling_delay_ms']:g} ms "
+                         f"(+/- {g['signalling_jitter_ms']:g}); handover end-to-end p50 "
+                         f"{e2e.get('p50', 0):.1f} ms wall, {sim.get('p50', 0):.1f} ms sim")
     return '\n'.join(lines)
 
 

@@ -5,23 +5,34 @@ association), ``/ap_<k>/release`` (the last leg) and ``/ap_<k>/get_update_interv
 MSNN of this AP's type, MODEL.md section 8.1). It keeps the set of attached UEs; when the
 simulator announces on ``/hlwnet/ues_done`` that every UE has finished step ``n``, it
 allocates its time (TDMA shares of ``network.allocation``) and publishes ``/ap_<k>/state``
-for step ``n``, which is also its step completion for the lockstep barrier.
+for step ``n``, which is also its step completion for the lockstep barrier. In realtime
+the simulator announces each step as it begins; the AP publishes its state for the newest
+step it was told of (skipping any it fell behind on).
+
+With an emulated backhaul delay (:mod:`.signalling_delay`) an admitted UE joins the
+allocation only from its commit: in lockstep from the commit step (the first step at least
+the delay after the request, in sim time), in realtime once the wall clock passed the
+commit time. The reply goes out at once (a service answers in its callback), carrying the
+commit step and time; the UE acts on it at the commit.
 
 Run: ``ros2 run hlwnet_ros access_point --ros-args -r __node:=ap_3 -p ap_id:=3
 --params-file run.yaml``.
 """
 
 import math
+import time
 
 import numpy as np
 
 from hlwnet_ros.middleware import Node
+from hlwnet_ros.middleware.clock import from_msg, to_msg
 from hlwnet_ros.network.allocation import pf_shares
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
 from hlwnet_ros.nodes.conversions import decode
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.nodes.signalling_delay import commit_step, handover_delay_s
 from hlwnet_ros.physics.geometry import ap_types
 
 
@@ -37,8 +48,12 @@ class AccessPoint(GraphNodeMixin, Node):
             params.n_aps, 'AP index')
         self.ap_type = int(ap_types(params.scenario)[self.ap_id])
         self.attached = set()
+        self.joining = {}
+        """UE -> its commit (lockstep: step; realtime: wall ns) while a delay runs."""
         self.admitted = self.released = 0
         self.next_step = 0
+        self._told = 0
+        """Realtime: the newest step the simulator announced (this AP's sim time)."""
         self._pending_step = None
         self._snapshots = {}
         self._msnn = None
@@ -70,19 +85,50 @@ class AccessPoint(GraphNodeMixin, Node):
     # --- services ---------------------------------------------------------------------
     def on_admit(self, request, response):
         """Admit a UE (first leg of a handover); no admission limit (as the engine)."""
-        received = self.get_clock().wall_msg()
+        received_ns = time.time_ns()
         reason = self._admission_problem(request)
         response.handover_id, response.ue_id, response.ap_id = (
             request.handover_id, request.ue_id, self.ap_id)
-        response.ap_received = received
+        response.ap_received = to_msg(received_ns, self._time_type)
+        response.ap_received_sim = self._sim_received(request)
         response.accepted = reason == response.REASON_OK
         response.reason = reason
         if response.accepted:
-            self.attached.add(int(request.ue_id))
             self.admitted += 1
-            response.ap_committed = self.get_clock().wall_msg()
-        response.n_attached = len(self.attached)
+            self._commit(request, response, received_ns)
+        response.n_attached = len(self.attached) + len(self.joining)
         return response
+
+    def _commit(self, request, response, received_ns: int) -> None:
+        """Attach the UE now, or book its commit after the backhaul delay."""
+        ue, p = int(request.ue_id), self.params
+        delay = 0.0
+        if request.from_ap >= 0:  # an initial association is not delayed
+            delay = handover_delay_s(p.signalling_delay_s, p.signalling_jitter_s, p.seed,
+                                     self.ap_id, int(request.handover_id))
+        response.commit_step = int(request.step)
+        if delay <= 0.0:
+            self.attached.add(ue)
+            response.ap_committed = self.get_clock().wall_msg()
+            response.ap_committed_sim = response.ap_received_sim
+        elif p.realtime:
+            at_ns = received_ns + int(round(delay * 1e9))
+            self.joining[ue] = at_ns
+            response.ap_committed = to_msg(at_ns, self._time_type)
+            sim_ns = from_msg(response.ap_received_sim) + int(round(delay * p.rtf * 1e9))
+            response.ap_committed_sim = to_msg(sim_ns, self._time_type)
+        else:
+            step = commit_step(int(request.step), delay, p.step_s)
+            self.joining[ue] = step
+            response.commit_step = step
+            response.ap_committed = self.get_clock().wall_msg()
+            response.ap_committed_sim = self.stamp_of(step)
+
+    def _sim_received(self, request):
+        """Sim time of a request's arrival: lockstep messages take no sim time."""
+        if self.params.realtime:
+            return self.stamp_of(self._told)
+        return request.request_sent_sim
 
     def _admission_problem(self, request) -> int:
         resp = self._admit_type.Response
@@ -99,12 +145,16 @@ class AccessPoint(GraphNodeMixin, Node):
         """Let a UE go (last leg of a handover)."""
         ue = int(request.ue_id)
         response.handover_id, response.ue_id = request.handover_id, request.ue_id
-        response.released = request.ap_id == self.ap_id and ue in self.attached
+        here = ue in self.attached or ue in self.joining
+        response.released = request.ap_id == self.ap_id and here
         if response.released:
             self.attached.discard(ue)
+            self.joining.pop(ue, None)
             self.released += 1
             response.old_ap_released = self.get_clock().wall_msg()
-        response.n_attached = len(self.attached)
+            response.old_ap_released_sim = (self.stamp_of(self._told) if self.params.realtime
+                                            else request.release_sent_sim)
+        response.n_attached = len(self.attached) + len(self.joining)
         return response
 
     def on_interval(self, request, response):
@@ -145,16 +195,39 @@ class AccessPoint(GraphNodeMixin, Node):
             self._try_publish()
 
     def on_ues_done(self, msg) -> None:
-        """Every UE has finished step ``msg.step``: allocate and publish the state."""
-        if msg.role != msg.ROLE_SIMULATOR or msg.step != self.next_step:
+        """Every UE has finished step ``msg.step`` (realtime: it began): allocate, publish."""
+        if msg.role != msg.ROLE_SIMULATOR:
+            return
+        if self.params.realtime:  # published in tick: only the newest of a backlog
+            if msg.step >= self.next_step:
+                self._told = max(self._told, int(msg.step))
+                self._pending_step = self._told
+            return
+        if msg.step != self.next_step:
             return
         self._pending_step = int(msg.step)
         self._try_publish()
+
+    def tick(self) -> None:
+        """Realtime: publish the state of the newest step announced."""
+        super().tick()
+        if self.params.realtime and self._pending_step is not None:
+            self._try_publish()
+
+    def _commit_due(self, step: int) -> None:
+        """Attach the joining UEs whose commit has come (step, or wall time in realtime)."""
+        if not self.joining:
+            return
+        now = time.time_ns() if self.params.realtime else step
+        for ue in [u for u, at in self.joining.items() if at <= now]:
+            del self.joining[ue]
+            self.attached.add(ue)
 
     def _try_publish(self) -> None:
         step = self._pending_step
         if step is None or (self.pf and step not in self._snapshots):
             return
+        self._commit_due(step)
         ues = np.array(sorted(self.attached), dtype=np.int32)
         shares = self._shares(step, ues)
         self.state_pub.publish(self._state_type(

@@ -8,6 +8,11 @@ and publishes a ``HostAssignment`` with the hosts, the measured runtime and the 
 (``engine.trial_generators(seed)``), so GT makes the engine's random choices. For a
 network-centric policy ``last-reported`` equals ``oracle`` (everyone reports at once), so
 the snapshot is the controller's information. This is the only node that imports numba.
+
+Realtime mode: snapshots are not waited for; after each pass of the loop the controller
+takes the newest one, decides when it is due (``step >= next due``), so GT's real runtime
+delays its assignment (the paper's "practical" case, measured), and sends a ``StepDone``
+heartbeat every few steps.
 """
 
 import time
@@ -25,6 +30,7 @@ from hlwnet_ros.nodes.common import GraphNodeMixin
 from hlwnet_ros.nodes.conversions import decode, raw_step, snapshot_state
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.nodes.ue_realtime import HEARTBEAT_STEPS
 
 
 class LbController(GraphNodeMixin, Node):
@@ -42,6 +48,9 @@ class LbController(GraphNodeMixin, Node):
                               'agents decide it, not lb_controller')
         self.observations = ObservationBuilder(params.condition_info)
         self.step = 0
+        self._next_due = 0
+        self._newest = None
+        self._beat = -HEARTBEAT_STEPS
         self._candidates = []
         self._ready = False
         self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
@@ -60,6 +69,10 @@ class LbController(GraphNodeMixin, Node):
     def on_snapshot(self, data) -> None:
         """The step's snapshot: decide if due, then report the step done."""
         n = raw_step(data)
+        if self.params.realtime:
+            if n >= self.step and (self._newest is None or n >= raw_step(self._newest)):
+                self._newest = data  # taken in tick, once the loop has drained the queue
+            return
         if n != self.step:
             return
         started = time.perf_counter()
@@ -74,6 +87,31 @@ class LbController(GraphNodeMixin, Node):
         self.done_pub.publish(self._done_type(
             stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_CONTROLLER,
             entity_id=0, compute_s=time.perf_counter() - started))
+        self.step = n + 1
+
+    def tick(self) -> None:
+        """Realtime: work on the newest snapshot received."""
+        super().tick()
+        if self._newest is None:
+            return
+        data, self._newest = self._newest, None
+        n = raw_step(data)
+        started = time.perf_counter()
+        due = n >= self._next_due
+        if due:
+            msg = decode(self._snapshot_type, data, self.get_logger(),
+                         n_ues=self.params.n_ues, n_aps=self.params.n_aps)
+            if msg is None:
+                return
+            if not self._ready:
+                self._wait_until_heard()
+            self._decide(snapshot_state(msg))
+            self._next_due = n + self.cfg.interval_steps
+        if due or n >= self.params.n_steps - 1 or n - self._beat >= HEARTBEAT_STEPS:
+            self._beat = n
+            self.done_pub.publish(self._done_type(
+                stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_CONTROLLER,
+                entity_id=0, compute_s=time.perf_counter() - started))
         self.step = n + 1
 
     def _wait_until_heard(self) -> None:

@@ -115,13 +115,20 @@ class LiveMetrics:
         return int(max(1, round_steps(interval_s, self.step_s)))
 
     # --- progress ------------------------------------------------------------------------
-    def missing(self, lost=()) -> list:
-        """What is still expected before the run's record is complete (readable strings)."""
+    def missing(self, lost=(), realtime: bool = False) -> list:
+        """What is still expected before the run's record is complete (readable strings).
+
+        In realtime only the steps and the rates are: an agent that skipped steps may not
+        have reported an update covering the end, and a UE's first association can show
+        in the throughput's association before its (initial, not counted) event.
+        """
         out = []
         if not self.steps_seen.all():
             out.append(f'throughput of {int((~self.steps_seen).sum())} step(s)')
         if not self.rates_known:
             out.append('the data rates (a snapshot)')
+        if realtime:
+            return out
         late = [k for k in range(self.n_ues)
                 if self.feedback_next[k] < self.n_steps and f'ue_{k}' not in lost]
         if late:

@@ -18,7 +18,8 @@ every topic and the AP services' traffic) and adds the bag's ``messages``,
 subscribes to ``/hlwnet/throughput`` (which room_sim waits for before step 0) only once the
 bag's service taps have matched their servers, so the bag has every call. The summary also
 has ``signalling_latency_ms`` / ``signalling_latency_sim_ms`` (per handover leg, p50/p90/p99;
-see :mod:`.signalling_latency`) and ``signalling_attempts``.
+see :mod:`.signalling_latency`), ``signalling_attempts`` (handovers measured) and
+``initial_associations``.
 """
 
 import json
@@ -36,6 +37,8 @@ from hlwnet_ros.nodes.run_params import declare_run_params
 
 SUMMARY_FILE = 'summary.json'
 TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the bag's service taps
+REALTIME_GRACE_S = 0.5
+"""Realtime: seconds after the last step's throughput for the last events to come in."""
 
 
 class MetricsRecorder(GraphNodeMixin, Node):
@@ -198,10 +201,14 @@ class MetricsRecorder(GraphNodeMixin, Node):
         if self.summary is not None:
             return
         lost = self.live.lost_nodes(self.expected_nodes())
-        missing = self.live.missing(lost)
+        realtime = self.params.realtime
+        missing = self.live.missing(lost, realtime=realtime)
         idle = time.monotonic() - self._last_message_at
-        if not missing:
+        if not missing and (not realtime or time.monotonic() - self._last_step_at
+                            >= REALTIME_GRACE_S):
             self._finish(True, missing, lost)
+        elif not missing:
+            return
         elif self._last_step_at is not None and \
                 time.monotonic() - self._last_step_at > self.finish_timeout_s:
             self._finish(False, missing, lost)
@@ -216,7 +223,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         live = self.live
         self.summary = summarize(self.cfg, [live.result()])
         self.summary['graph'] = {
-            'mode': 'lockstep', 'complete': complete, 'missing': missing,
+            'mode': self.params.mode, 'complete': complete, 'missing': missing,
             'steps_recorded': live.steps_recorded(), 'lost_nodes': lost,
             'live': live.running_summary(), 'handover_events': live.events,
             'association_changes': live.association_changes,
@@ -224,6 +231,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.summary['signalling_latency_ms'] = live.signalling.summary_ms()
         self.summary['signalling_latency_sim_ms'] = live.signalling.summary_sim_ms()
         self.summary['signalling_attempts'] = live.signalling.count()
+        self.summary['initial_associations'] = live.signalling.initial_associations
         if self._bag is not None and self._bag.report is not None:
             self.summary.update(self._bag.report)
         if self.output_dir:

@@ -16,8 +16,11 @@ from hlwnet_ros.errors import HlwnetError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
-SPIN_S = 0.05
-"""Longest wait for work before the nodes' ``tick`` runs again, seconds."""
+SPIN_S = 0.25
+"""Longest wait for work before the nodes' ``tick`` runs again, seconds. Ticks only check
+wall-clock deadlines of seconds (barrier and service timeouts); every idle wake-up costs a
+process ~0.1 ms of CPU on a shared 2-core host, which is ~10 % of a 69-process lockstep run
+at 0.05 s (wall timers, e.g. realtime pacing, wake the loop on time regardless)."""
 
 
 def _raise_interrupt(signum, frame):

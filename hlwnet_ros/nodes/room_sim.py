@@ -16,6 +16,9 @@ A node that misses a phase for ``step_timeout_s`` is declared lost (logged, and 
 in ``room_sim.json``); the run goes on without it: a lost UE agent's UE, and every UE of a
 lost AP, get zero throughput from then on. Before step 0 it waits (up to
 ``start_timeout_s``) until every expected endpoint is matched. It exits after the last step.
+
+``mode = realtime``: no barrier; the wall clock paces the steps and each is served at its
+deadline with what has arrived (:mod:`.realtime_pacing`).
 """
 
 import json
@@ -32,13 +35,14 @@ from hlwnet_ros.nodes.common import GraphNodeMixin
 from hlwnet_ros.nodes.conversions import ap_view, channel_state_msg, snapshot_msg
 from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
 from hlwnet_ros.nodes.process import main_for
+from hlwnet_ros.nodes.realtime_pacing import RealtimeSimMixin
 from hlwnet_ros.nodes.run_params import declare_run_params
 from hlwnet_ros.nodes.sim_runner import GraphDecision, GraphTrialRunner
 
 REPORT_FILE = 'room_sim.json'
 
 
-class RoomSim(GraphNodeMixin, Node):
+class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
     """The simulator node (see the module docstring)."""
 
     finishes = True
@@ -58,7 +62,9 @@ class RoomSim(GraphNodeMixin, Node):
             '(a window for checks)').value
         self._matched_at = None
         self.cfg = params.run_config()
-        self.runner = GraphTrialRunner(self.cfg, self.cfg.seed)
+        self.runner = GraphTrialRunner(
+            self.cfg, self.cfg.seed, follow_aps=params.realtime or params.signalling_delay_s > 0,
+            check_schedule=not params.realtime)
         self.controlled = uses_controller(params.policy)
         self.barrier = PhaseBarrier(params.step_timeout_s)
         self.phase = 'start'
@@ -67,9 +73,11 @@ class RoomSim(GraphNodeMixin, Node):
         self._wall = {'first_step': None, 'last_step': None}
         self._step_wall_s = []
         self._step_started = 0.0
+        self.init_realtime()
         self._make_endpoints()
         self._publish_topology()
-        self.get_logger().info(f'{params.n_ues} UEs, {params.n_aps} APs, {params.policy}, '
+        self.get_logger().info(f'{params.mode}: {params.n_ues} UEs, {params.n_aps} APs, '
+                               f'{params.policy}, '
                                f'{self.runner.n_steps} steps; waiting for the graph')
 
     # --- endpoints ----------------------------------------------------------------------
@@ -147,21 +155,32 @@ class RoomSim(GraphNodeMixin, Node):
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
         """A node finished its part of a step."""
-        if msg.role == msg.ROLE_UE:
+        if self.realtime:
+            self.rt_on_step_done(msg)
+        elif msg.role == msg.ROLE_UE:
             self.barrier.arrive(msg.step, ('done', topics.ue_node(msg.entity_id)))
         elif msg.role == msg.ROLE_CONTROLLER:
             self.barrier.arrive(msg.step, ('done', topics.CONTROLLER_NODE))
 
     def on_feedback(self, msg) -> None:
         """A UE reported its update (its decision)."""
+        if self.realtime:
+            self.rt_on_decision(topics.ue_node(msg.ue_id), msg)
+            return
         self.barrier.arrive(msg.step, ('feedback', topics.ue_node(msg.ue_id)), msg)
 
     def on_assignment(self, msg) -> None:
         """The controller decided for all UEs."""
+        if self.realtime:
+            self.rt_on_decision(topics.CONTROLLER_NODE, msg)
+            return
         self.barrier.arrive(msg.step, ('assignment', topics.CONTROLLER_NODE), msg)
 
     def on_ap_state(self, msg) -> None:
         """An AP allocated the step."""
+        if self.realtime:
+            self.rt_on_ap_state(msg)
+            return
         self.barrier.arrive(msg.step, ('ap_state', topics.ap_node(msg.ap_id)), msg)
 
     # --- the lockstep loop -----------------------------------------------------------------
@@ -170,6 +189,8 @@ class RoomSim(GraphNodeMixin, Node):
         super().tick()
         if self.phase == 'start':
             self._start()
+        elif self.phase == 'running':
+            self.rt_check_lost()
         elif self.phase in ('ues', 'aps'):
             if self.barrier.expired():
                 lost = self.barrier.declare_missing_lost()
@@ -179,6 +200,8 @@ class RoomSim(GraphNodeMixin, Node):
             if self.barrier.complete:
                 (self._close_ue_phase if self.phase == 'ues' else self._serve)()
         elif self.phase == 'finishing' and time.monotonic() >= self._finish_at:
+            if self.realtime:  # the UEs' last heartbeats (steps skipped) came in meanwhile
+                self._write_report(self.report())
             self.phase = 'done'
             self.exit_code = 0
 
@@ -189,15 +212,15 @@ class RoomSim(GraphNodeMixin, Node):
             if time.monotonic() - self._matched_at < self.start_delay_s:
                 return
             self._wall['first_step'] = time.monotonic()
-            self._begin_step()
+            (self.rt_begin_run if self.realtime else self._begin_step)()
             return
         if time.monotonic() - self._created > self.start_timeout_s:
             raise HlwnetError(f'the graph did not come up within {self.start_timeout_s:g} s; '
                               f'missing: {"; ".join(missing[:10])}'
                               + (f' (+{len(missing) - 10} more)' if len(missing) > 10 else ''))
 
-    def _begin_step(self) -> None:
-        """Publish the step's clock, snapshot and channel states; open the UE phase."""
+    def _publish_inputs(self) -> int:
+        """Publish the current step's clock, snapshot and channel states; return the step."""
         runner = self.runner
         n = runner.world.step
         state = runner.world.state()
@@ -209,6 +232,12 @@ class RoomSim(GraphNodeMixin, Node):
                                                         hosts, now))
         for k, pub in enumerate(self.channel_pubs):
             pub.publish(channel_state_msg(self._channel_type, state, k, hosts[k], now))
+        return n
+
+    def _begin_step(self) -> None:
+        """Publish the step's clock, snapshot and channel states; open the UE phase."""
+        runner = self.runner
+        n = self._publish_inputs()
         keys = [('done', topics.ue_node(k)) for k in range(self.params.n_ues)]
         due = runner.scheduler.due(n)
         if self.controlled:
@@ -248,16 +277,22 @@ class RoomSim(GraphNodeMixin, Node):
         states = {int(m.ap_id): m for m in self.barrier.payloads('ap_state').values()}
         hosts, shares = ap_view(states, self.params.n_ues)
         shares[self._lost_ues()] = 0.0  # a UE whose agent is gone receives nothing
-        n = runner.step_with(self._decisions, hosts, shares)
+        self._serve_with(self._decisions, hosts, shares)
+        if runner.done:
+            self._finish()
+        else:
+            self._begin_step()
+
+    def _serve_with(self, decisions, hosts, shares) -> int:
+        """Perform the step with these decisions and shares; publish its throughput."""
+        runner = self.runner
+        n = runner.step_with(decisions, hosts, shares)
         self._step_wall_s.append(time.perf_counter() - self._step_started)
         thr = runner.last_throughput
         self.pubs[topics.THROUGHPUT].publish(self._types[topics.THROUGHPUT](
             stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=thr,
             association=runner.last_hosts, network_throughput_mbps=float(thr.sum())))
-        if runner.done:
-            self._finish()
-        else:
-            self._begin_step()
+        return n
 
     def _lost_ues(self) -> list:
         """The UEs whose agent has been declared lost."""
@@ -272,12 +307,15 @@ class RoomSim(GraphNodeMixin, Node):
             f'throughput {report["throughput_mbps"]:.2f} Mbps; lost: '
             f'{", ".join(report["lost"]) or "none"}; association mismatches '
             f'{report["association_mismatches"]}')
+        self._write_report(report)
+        self.phase = 'finishing'
+        self._finish_at = time.monotonic() + self.linger_s
+
+    def _write_report(self, report: dict) -> None:
         if self.output_dir:
             os.makedirs(self.output_dir, exist_ok=True)
             with open(os.path.join(self.output_dir, REPORT_FILE), 'w', encoding='utf-8') as fh:
                 json.dump(report, fh, indent=2)
-        self.phase = 'finishing'
-        self._finish_at = time.monotonic() + self.linger_s
 
     def report(self) -> dict:
         """What the simulator saw of the run (room_sim.json)."""
@@ -296,6 +334,9 @@ class RoomSim(GraphNodeMixin, Node):
             'stray_reports': self.barrier.stray,
             'throughput_mbps': result.throughput_mbps,
             'handovers': {'hho': result.hho, 'vho': result.vho},
+            'signalling_delay_ms': self.params.signalling_delay_s * 1e3,
+            'signalling_jitter_ms': self.params.signalling_jitter_s * 1e3,
+            **self.rt_report(wall),
         }
 
 

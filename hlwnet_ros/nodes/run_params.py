@@ -25,6 +25,8 @@ DEFAULT_UES = 20
 DEFAULT_STEP_TIMEOUT_S = 30.0
 #: Seconds a node waits for a service reply before it gives the call up.
 DEFAULT_SERVICE_TIMEOUT_S = 10.0
+#: ``hlwnet run --mode``: the simulator waits for every node, or it follows the wall clock.
+MODES = ('lockstep', 'realtime')
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,17 @@ class RunParams:
     step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S
     service_timeout_s: float = DEFAULT_SERVICE_TIMEOUT_S
     expect_recorder: bool = True
+    mode: str = 'lockstep'
+    rtf: float = 1.0
+    """Realtime: target real-time factor (sim seconds per wall second)."""
+    signalling_delay_s: float = 0.0
+    """Emulated backhaul delay of a handover admission (:mod:`.signalling_delay`)."""
+    signalling_jitter_s: float = 0.0
+
+    @property
+    def realtime(self) -> bool:
+        """Whether the run is paced by the wall clock (``mode = realtime``)."""
+        return self.mode == 'realtime'
 
     @property
     def n_aps(self) -> int:
@@ -135,6 +148,13 @@ PARAMETERS = (
     ('service_timeout_s', DEFAULT_SERVICE_TIMEOUT_S,
      'seconds a service call may take before it is given up', _positive),
     ('expect_recorder', True, 'wait for metrics_recorder before the first step', None),
+    ('mode', 'lockstep', 'lockstep (wait for every node) | realtime (the wall clock paces)',
+     _choice(MODES)),
+    ('rtf', 1.0, 'realtime: target real-time factor, sim s per wall s', _positive),
+    ('signalling_delay_s', 0.0, 'emulated backhaul delay of a handover admission, s',
+     _in_range(0.0, 60.0)),
+    ('signalling_jitter_s', 0.0, 'jitter of that delay (uniform +/-), s; <= the delay',
+     _in_range(0.0, 60.0)),
 )
 
 
@@ -147,6 +167,12 @@ def declare_run_params(node) -> RunParams:
     """
     values = {name: node.declare_parameter(name, default, description, check).value
               for name, default, description, check in PARAMETERS}
+    from hlwnet_ros.nodes.signalling_delay import check_delay
+    check_delay(values['signalling_delay_s'], values['signalling_jitter_s'],
+                'parameters signalling_delay_s / signalling_jitter_s')
+    if values['mode'] == 'realtime' and values['runtime_lag'] != 'ideal':
+        raise ConfigError(f"parameter runtime_lag = {values['runtime_lag']!r}: in realtime mode "
+                          'the runtime delays a decision for real; use ideal')
     from hlwnet_ros.cli.simulate import parse_options
     scenario = load_scenario(values['scenario'],
                              parse_items(values['scenario_set'], 'scenario_set'))
@@ -159,7 +185,9 @@ def declare_run_params(node) -> RunParams:
         condition_info=values['condition_info'], runtime_lag=values['runtime_lag'],
         policy_options=options, step_timeout_s=values['step_timeout_s'],
         service_timeout_s=values['service_timeout_s'],
-        expect_recorder=values['expect_recorder'])
+        expect_recorder=values['expect_recorder'], mode=values['mode'], rtf=values['rtf'],
+        signalling_delay_s=values['signalling_delay_s'],
+        signalling_jitter_s=values['signalling_jitter_s'])
 
 
 def params_from_config(cfg, **extra) -> dict:

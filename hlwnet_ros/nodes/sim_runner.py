@@ -7,6 +7,12 @@ snapshot (:meth:`TrialRunner.accept`, as the engine's own ``_decide`` does), and
 *serve* part computes each UE's throughput ``min(rho C, R)`` from the time shares the
 access points reported, for the host each AP says it serves. In a correct run the APs'
 hosts equal the engine's association; every disagreement is counted.
+
+With ``follow_aps`` (a signalling delay, or realtime mode) a decision does not move the UE
+when it lands: the UE moves when its new AP commits it, so the association in effect
+*follows the APs' view* (handovers and interruptions are counted at the commit step).
+Without ``check_schedule`` (realtime: agents decide on their own clocks) the decisions are
+booked at the step they arrived, and due UEs and effect steps are not compared.
 """
 
 from dataclasses import dataclass
@@ -33,8 +39,10 @@ class GraphDecision:
 class GraphTrialRunner(TrialRunner):
     """A :class:`TrialRunner` whose decisions and allocations come from the graph."""
 
-    def __init__(self, cfg, seed, channel=None):
+    def __init__(self, cfg, seed, channel=None, follow_aps=False, check_schedule=True):
         super().__init__(cfg, seed, channel=channel)
+        self.follow_aps = follow_aps
+        self.check_schedule = check_schedule
         self.decisions = []
         self.ap_hosts = None
         self.ap_shares = None
@@ -55,19 +63,41 @@ class GraphTrialRunner(TrialRunner):
     def _decide(self, state, ues: np.ndarray) -> None:
         decided = np.concatenate([d.ues for d in self.decisions]) if self.decisions \
             else np.zeros(0, dtype=np.int64)
-        self.schedule_mismatches += len(np.setxor1d(decided, ues))
+        if self.check_schedule:
+            self.schedule_mismatches += len(np.setxor1d(decided, ues))
         for d in self.decisions:
             decision = Decision(hosts=d.hosts, next_interval_s=d.next_interval_s)
             effect = self.accept(state.step, d.ues, decision, d.runtime_s)
-            self.effect_mismatches += int(effect != d.effect_step)
+            if self.check_schedule:
+                self.effect_mismatches += int(effect != d.effect_step)
         self.decisions = []
 
     def step(self) -> int:
         """As :meth:`TrialRunner.step`; decisions of a step nobody was due are still booked."""
         n = self.world.step
+        if self.follow_aps:
+            return self._step_following(n)
         if self.decisions and not len(self.scheduler.due(n)):
             self._decide(self.world.state(), np.zeros(0, dtype=np.int64))
         return super().step()
+
+    def _step_following(self, n: int) -> int:
+        """Book, then take the association from the APs (not from the landings), serve."""
+        if self.done:
+            raise RuntimeError('the trial has already served all its steps')
+        state = self.world.state()
+        self._decide(state, self.scheduler.due(n))
+        self.scheduler.landing(n)  # a landed decision moves nobody: the commit does
+        hosts = self.ap_hosts
+        moved = np.flatnonzero((hosts >= 0) & (hosts != self.association.hosts))
+        if len(moved):
+            hho, vho = self.association.apply(n, moved, hosts[moved], count=n > 0)
+            self.metrics.record_handovers(hho, vho)
+        self._serve(state)
+        self.steps_served += 1
+        if self.steps_served < self.n_steps:
+            self.world.advance()
+        return n
 
     def _serve(self, state) -> None:
         hosts, shares = self.ap_hosts, self.ap_shares

@@ -40,12 +40,14 @@ RELEASE_TYPE = f'{PKG}/srv/ReleaseHandover'
 INTERVAL_TYPE = f'{PKG}/srv/GetUpdateInterval'
 
 #: QoS each writer offers. Everything the barrier or the metrics depend on is reliable;
-#: topics many nodes write are read keep-all (keyless topics share one history).
+#: topics many nodes write are read keep-all (keyless topics share one history). The
+#: throughput is written keep-all too: in realtime the simulator does not wait for the
+#: recorder, and a keep-last writer would drop the steps a busy recorder had not acked.
 QOS = {
     CLOCK: BEST_EFFORT_CLOCK,
     TOPOLOGY: TRANSIENT_LOCAL_TOPOLOGY,
     SNAPSHOT: RELIABLE(10),
-    THROUGHPUT: RELIABLE(10),
+    THROUGHPUT: RELIABLE_KEEP_ALL,
     FEEDBACK: RELIABLE_KEEP_ALL,
     ASSIGNMENT: RELIABLE_KEEP_ALL,
     HANDOVER_EVENTS: RELIABLE_KEEP_ALL,

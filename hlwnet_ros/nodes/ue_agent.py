@@ -14,6 +14,11 @@ Per step ``n`` (lockstep, :mod:`.room_sim` waits for every agent):
    UE associates (with its landed host, else the simulator's SSS host);
 4. publish ``StepDone``.
 
+With an emulated backhaul delay a handover can still be pending when the step ends (the
+target commits at a later step, :mod:`.handover`); the agent then finishes the step on its
+old AP, ends the handover at the start of the commit step, and meanwhile queues only the
+newest target. Realtime mode (the wall clock paces the simulator) is :mod:`.ue_realtime`.
+
 Run: ``ros2 run hlwnet_ros ue_agent --ros-args -r __node:=ue_7 -p ue_id:=7 --params-file
 run.yaml``.
 """
@@ -34,10 +39,11 @@ from hlwnet_ros.nodes.deciders import make_decider, uses_controller
 from hlwnet_ros.nodes.handover import HandoverSignalling
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
+from hlwnet_ros.nodes.ue_realtime import RealtimeAgentMixin
 from hlwnet_ros.physics.capacity import capacity_mbps
 
 
-class UeAgent(GraphNodeMixin, Node):
+class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
     """The decisions and handover signalling of one UE."""
 
     def __init__(self, argv=None):
@@ -61,6 +67,9 @@ class UeAgent(GraphNodeMixin, Node):
         """Host AP as signalled to the APs (-1 before the initial association)."""
         self.next_due = 0
         self._pending = []
+        self._host_before = -1
+        self._targets = []
+        """Hosts still to hand over to, in order (only the newest while one is pending)."""
         self._submitted = 0
         self._inputs = {}
         self._busy = False
@@ -74,7 +83,9 @@ class UeAgent(GraphNodeMixin, Node):
             'output_dir', '', "the run's folder: the recorder taps the services into a bag "
             "there ('' = no bag)").value)
         self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag)
-        self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue)
+        self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue,
+                                             realtime=params.realtime)
+        self.init_realtime()
         self.get_logger().info(f'UE {self.ue}: policy {params.policy} '
                                f'({"lb_controller" if self.controlled else "own decisions"})')
 
@@ -96,8 +107,13 @@ class UeAgent(GraphNodeMixin, Node):
                                  validate=message_validator(n_ues=n_ues, n_aps=n_aps))
         if self.needs_network:
             self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
-            self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot,
-                                     qos[topics.SNAPSHOT], raw=True)
+            self._snapshot_sub = self.create_subscription(
+                self._snapshot_type, topics.SNAPSHOT, self.on_snapshot, qos[topics.SNAPSHOT],
+                raw=True)
+            if not self.params.realtime:
+                # lockstep: taken with the channel state instead of on arrival, which saves
+                # this process a wake-up per step (a decision needs it only now and then)
+                self.set_subscription_waking(self._snapshot_sub, False)
         if self.controlled:
             self.create_subscription(topics.TYPES[topics.ASSIGNMENT], topics.ASSIGNMENT,
                                      self.on_assignment, qos[topics.ASSIGNMENT],
@@ -111,21 +127,29 @@ class UeAgent(GraphNodeMixin, Node):
     # --- inputs -----------------------------------------------------------------------
     def on_channel_state(self, msg) -> None:
         """This UE's channel state: the step's trigger."""
-        if msg.step == self.step and msg.ue_id == self.ue and 'channel' not in self._inputs:
+        if self.realtime:
+            self.rt_on_channel_state(msg)
+        elif msg.step == self.step and msg.ue_id == self.ue and 'channel' not in self._inputs:
             self._inputs['channel'] = msg
             self._heard_at = time.monotonic()
+            if self.needs_network:
+                self.deliver_pending(self._snapshot_sub)
             self._try_start()
 
     def on_snapshot(self, data) -> None:
         """Keep the raw snapshot of the current step (decoded only if a decision needs it)."""
-        if raw_step(data) == self.step:
+        if self.realtime:
+            self.rt_on_snapshot(data)
+        elif raw_step(data) == self.step:
             # keep every candidate: a malformed one is dropped when decoded
             self._inputs.setdefault('snapshot', []).append(data)
             self._try_start()
 
     def on_assignment(self, msg) -> None:
         """The controller's hosts for the current step."""
-        if msg.step == self.step:
+        if self.realtime:
+            self.rt_on_assignment(msg)
+        elif msg.step == self.step:
             self._inputs['assignment'] = msg
             self._try_start()
 
@@ -135,7 +159,8 @@ class UeAgent(GraphNodeMixin, Node):
         if j != self.ue:
             self._reports[j] = feedback_row(msg)
             self._others_due[j] = int(msg.step) + self._interval_steps(msg.next_interval_s)
-            self._try_start()
+            if not self.realtime:  # realtime decides on whatever reports have arrived
+                self._try_start()
 
     # --- the step -----------------------------------------------------------------------
     def due(self, step: int) -> bool:
@@ -157,6 +182,7 @@ class UeAgent(GraphNodeMixin, Node):
         if self.controlled:
             return 'assignment' in self._inputs
         if self.needs_network and self._state(self.step) is None:
+            self.set_subscription_waking(self._snapshot_sub, True)  # wake when it comes
             return False
         if self.last_reported:
             others = np.delete(self._others_due, self.ue)
@@ -176,10 +202,21 @@ class UeAgent(GraphNodeMixin, Node):
             self._wait_until_heard()
         self._busy = True
         self._started = time.perf_counter()
-        if self.due(self.step):
-            self._decide(self.step)
+        n = self.step
+        self._host_before = self.host  # what the simulator's channel state shows
+        self.signalling.complete_due(n, lambda: self._run_step(n))
+
+    def _run_step(self, n: int) -> None:
+        """Decide if due, else just land (after any handover whose commit came)."""
+        if self.due(n):
+            self._decide(n)
         else:
-            self._land(self.step)
+            self._land(n)
+
+    @property
+    def current_step(self) -> int:
+        """The step this agent is in: its sim time for the handover stamps."""
+        return self.rt_current_step() if self.realtime else self.step
 
     def _wait_until_heard(self) -> None:
         """Before the first step: our writers reach the simulator (and the recorder)."""
@@ -251,6 +288,8 @@ class UeAgent(GraphNodeMixin, Node):
                              n_ues=self.params.n_ues, n_aps=self.params.n_aps)
                 if msg is not None and msg.step == n:
                     self._inputs['state'] = snapshot_state(msg)
+                    if not self.realtime:
+                        self.set_subscription_waking(self._snapshot_sub, False)
                     break
         return self._inputs.get('state')
 
@@ -262,14 +301,16 @@ class UeAgent(GraphNodeMixin, Node):
         self._pending.append((effect, self._submitted, host))
         self._submitted += 1
         self._pending.sort()
-        ch = self._inputs['channel']
+        self._publish_feedback(n, self._inputs['channel'], host, interval_s, runtime_s, effect)
+        self._land(n)
+
+    def _publish_feedback(self, n, ch, host, interval_s, runtime_s, effect) -> None:
         self.feedback_pub.publish(self._feedback_type(
             stamp=self.stamp_of(n), step=n, ue_id=self.ue, n_aps=ch.n_aps, sinr_db=ch.sinr_db,
             rate_mbps=ch.rate_mbps, x_m=ch.x_m, y_m=ch.y_m, vx_mps=ch.vx_mps,
             vy_mps=ch.vy_mps, previous_host_ap=ch.host_ap, host_ap=host,
             next_interval_s=float(interval_s), decision_runtime_s=float(runtime_s),
             effect_step=effect))
-        self._land(n)
 
     def _delay_s(self, runtime_s: float) -> float:
         lag = self.params.runtime_lag
@@ -280,31 +321,41 @@ class UeAgent(GraphNodeMixin, Node):
         return self.decider.ji2024_runtime_s(self.params.n_ues)
 
     def _land(self, n: int) -> None:
+        if self.realtime:
+            self.rt_land(n)
+            return
         landed = [host for effect, _, host in self._pending if effect <= n]
         self._pending = [p for p in self._pending if p[0] > n]
         channel = self._inputs['channel']
         if self.host < 0:  # step 0: associate with the final landed host, else SSS's
             landed = [landed[-1] if landed else int(channel.host_ap)]
-        elif channel.host_ap != self.host:
+        elif channel.host_ap != self._host_before:
             self.get_logger().warn(f'step {n}: the simulator has host {channel.host_ap}, '
-                                   f'the APs {self.host}', throttle_duration_sec=5.0)
-        self._signal(n, [h for h in landed], channel)
+                                   f'the APs {self._host_before}', throttle_duration_sec=5.0)
+        self._targets += landed
+        self._signal_next(n)
 
-    def _signal(self, n, targets, channel) -> None:
+    def _signal_next(self, n) -> None:
         """Hand over to each target in turn (an unchanged host needs no signalling)."""
-        while targets and targets[0] == self.host:
-            targets.pop(0)
-        if not targets:
+        if self.signalling.busy:  # pending until its commit step: only the newest waits
+            self._targets = self._targets[-1:]
             self._finish_step(n)
             return
-        target = targets.pop(0)
+        while self._targets and self._targets[0] == self.host:
+            self._targets.pop(0)
+        if not self._targets:
+            self._finish_step(n)
+            return
+        self._handover(n, self._targets.pop(0), self._inputs['channel'],
+                       lambda: self._signal_next(n))
 
-        def finished(moved):
-            if moved:
+    def _handover(self, n, target, channel, then) -> None:
+        """Start the handover to ``target``; ``then()`` when it ended or turned pending."""
+        def moved(ok):
+            if ok:
                 self.host = target
-            self._signal(n, targets, channel)
         sinr = float(np.asarray(channel.sinr_db)[target])
-        self.signalling.start(n, self.host, target, float(channel.rate_mbps), sinr, finished)
+        self.signalling.start(n, self.host, target, float(channel.rate_mbps), sinr, moved, then)
 
     def _finish_step(self, n: int) -> None:
         self.done_pub.publish(self._done_type(
@@ -318,7 +369,9 @@ class UeAgent(GraphNodeMixin, Node):
         """Drive service readiness waits and timeouts, and late reports."""
         super().tick()
         self.calls.poll()
-        if not self._busy and 'channel' in self._inputs:
+        if self.realtime:
+            self.rt_try()
+        elif not self._busy and 'channel' in self._inputs:
             self._try_start()
 
 

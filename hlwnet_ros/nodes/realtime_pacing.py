@@ -1,0 +1,246 @@
+"""room_sim in realtime mode: the wall clock paces the steps; nobody is waited for.
+
+With target real-time factor ``rtf`` a step lasts ``P = step_s / rtf`` seconds of wall
+clock. Step ``n`` *begins* at ``t0 + n P``: room_sim publishes ``/clock``, the snapshot, the
+channel states and ``/hlwnet/ues_done`` (here: "step ``n`` has begun", which tells the
+APs to publish their state of ``n``). Its *deadline* is ``t0 + (n + 1) P``: a one-shot wall
+timer fires and room_sim serves step ``n`` with what has arrived:
+
+* every ``UeFeedback`` / ``HostAssignment`` received since the previous step is booked at
+  step ``n`` (no modelled lag: the runtime and the signalling are the real lag);
+* each AP's newest ``ApState``: a UE is where its APs say it is, so a decision takes
+  effect when its handover has been committed (the runner follows the APs);
+
+then it begins step ``n + 1`` at once. room_sim never skips a step: when it falls behind,
+the overdue steps are served back to back, as fast as the loop allows, and the achieved
+real-time factor drops below the target.
+
+**Late step.** Step ``n`` is *late* when its work was not done by its deadline
+``t0 + (n + 1) P``: its inputs were published after the deadline, or some live AP's state
+of step ``n`` had not been received by then. ``late_step_fraction`` = late steps / steps
+served; the schedule is absolute, so once room_sim is more than one period behind it,
+every step is late until it has caught up (e.g. all of them when the machine cannot hold
+the target at all). ``rtf_achieved`` = simulated time served / wall time from the
+beginning of step 0 to the serving of the last step (<= ``rtf``; equal when the last step
+was served on time).
+
+Diagnostics in ``room_sim.json``: ``first_late_steps``, ``late_inputs`` (steps begun after
+their own deadline) and ``ap_state_delay_ms`` (from a step's beginning to the arrival of
+each AP's state of that step: what makes steps late when it exceeds ``P``).
+
+**Liveness.** A UE agent, the controller or an AP from which nothing (heartbeat
+``StepDone``, feedback, assignment, AP state) has arrived for ``step_timeout_s`` is
+declared lost, as in lockstep: its UEs get zero throughput from then on, the report names
+it, and ``hlwnet run`` exits 3.
+"""
+
+import time
+
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.conversions import ap_view
+from hlwnet_ros.nodes.sim_runner import GraphDecision
+
+MIN_WAIT_S = 1e-6
+"""Shortest timer wait: an overdue deadline is served after one pass of the loop."""
+KEEP_LATE = 50
+"""Late steps listed in the report (`first_late_steps`)."""
+
+
+class RealtimePacer:
+    """Deadlines of a realtime run and its late steps (see the module docstring).
+
+    Args:
+        step_s: simulation step, seconds.
+        rtf: target real-time factor (> 0).
+    """
+
+    def __init__(self, step_s: float, rtf: float):
+        self.period_s = step_s / rtf
+        self.t0 = None
+        self.late = 0
+        self.served = 0
+        self.first_late = []
+        """The first :data:`KEEP_LATE` late steps (where to look)."""
+
+    def start(self, now: float) -> None:
+        """Step 0 begins at ``now`` (``time.monotonic()``)."""
+        self.t0 = now
+
+    def begins(self, n: int) -> float:
+        """The time step ``n`` begins at (monotonic seconds)."""
+        return self.t0 + n * self.period_s
+
+    def deadline(self, n: int) -> float:
+        """When step ``n`` must be done (monotonic seconds)."""
+        return self.t0 + (n + 1) * self.period_s
+
+    def record(self, step: int, late: bool) -> None:
+        """Count one served step."""
+        self.served += 1
+        self.late += int(late)
+        if late and len(self.first_late) < KEEP_LATE:
+            self.first_late.append(int(step))
+
+    @property
+    def late_fraction(self):
+        """Late steps / served steps (``None`` before the first step)."""
+        return self.late / self.served if self.served else None
+
+
+class RealtimeSimMixin:
+    """The realtime half of :class:`~.room_sim.RoomSim` (methods prefixed ``rt_``)."""
+
+    def init_realtime(self) -> None:
+        """Realtime state; room_sim's own clock must be the wall clock."""
+        p = self.params
+        self.realtime = p.realtime
+        self.pacer = RealtimePacer(p.step_s, p.rtf) if self.realtime else None
+        self._rt_decisions = []
+        self._rt_states = {}
+        self._rt_state_at = {}
+        self._rt_heard = {}
+        self._rt_skipped = {}
+        self._rt_began_at = 0.0
+        self._rt_ap_delays = []
+        """Seconds from a step's beginning to the arrival of an AP's state of that step."""
+        self._rt_late_inputs = 0
+        if self.realtime and self.get_clock().uses_sim_time:
+            raise ConfigError('parameter use_sim_time: in realtime mode room_sim paces the '
+                              'steps by the wall clock and publishes /clock; start it with '
+                              'use_sim_time:=false (hlwnet run does)')
+
+    # --- reports --------------------------------------------------------------------------
+    def rt_on_step_done(self, msg) -> None:
+        """A heartbeat: the sender is alive (a UE's carries its skipped steps)."""
+        if msg.role == msg.ROLE_UE:
+            self._rt_heard[topics.ue_node(msg.entity_id)] = time.monotonic()
+            k = int(msg.entity_id)
+            self._rt_skipped[k] = max(self._rt_skipped.get(k, 0), int(msg.steps_skipped))
+        elif msg.role == msg.ROLE_CONTROLLER:
+            self._rt_heard[topics.CONTROLLER_NODE] = time.monotonic()
+
+    def rt_on_decision(self, node: str, msg) -> None:
+        """A decision: booked at the step being served when it arrived."""
+        self._rt_heard[node] = time.monotonic()
+        if self.controlled and node != topics.CONTROLLER_NODE:
+            return  # the agents echo the controller's hosts; its assignment is the decision
+        if self.phase == 'running' and not self.barrier.is_lost(node):
+            self._rt_decisions.append(msg)
+
+    def rt_on_ap_state(self, msg) -> None:
+        """Keep each AP's newest state, and when it arrived."""
+        a = int(msg.ap_id)
+        now = time.monotonic()
+        self._rt_heard[topics.ap_node(a)] = now
+        old = self._rt_states.get(a)
+        if old is None or msg.step > old.step:
+            self._rt_states[a] = msg
+            self._rt_state_at[a] = (int(msg.step), now)
+            if self.phase == 'running' and msg.step == self.runner.world.step:
+                self._rt_ap_delays.append(now - self._rt_began_at)
+
+    # --- pacing ---------------------------------------------------------------------------
+    def rt_begin_run(self) -> None:
+        """Step 0 begins now."""
+        now = time.monotonic()
+        self.pacer.start(now)
+        nodes = [topics.ue_node(k) for k in range(self.params.n_ues)]
+        nodes += [topics.ap_node(a) for a in range(self.params.n_aps)]
+        nodes += [topics.CONTROLLER_NODE] if self.controlled else []
+        self._rt_heard = {node: now for node in nodes}
+        self.phase = 'running'
+        self._rt_begin()
+
+    def _rt_begin(self) -> None:
+        n = self._publish_inputs()
+        self._rt_began_at = time.monotonic()
+        done = self._types[topics.UES_DONE]
+        self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
+                                                role=done.ROLE_SIMULATOR))
+        wait = self.pacer.deadline(n) - time.monotonic()
+        timer = []
+        timer.append(self.create_timer(max(wait, MIN_WAIT_S), lambda: self._rt_due(timer[0])))
+
+    def _rt_due(self, timer) -> None:
+        """The deadline of the current step: serve it, begin the next."""
+        timer.cancel()
+        destroy = getattr(timer, 'destroy', None)
+        if destroy is not None:
+            destroy()
+        if self.phase != 'running':
+            return
+        self._rt_serve()
+        if self.runner.done:
+            self._finish()
+        else:
+            self._rt_begin()
+
+    def _rt_serve(self) -> None:
+        n = self.runner.world.step
+        live = [a for a in range(self.params.n_aps) if not self.barrier.is_lost(topics.ap_node(a))]
+        deadline = self.pacer.deadline(n)
+        self._rt_late_inputs += int(self._rt_began_at > deadline)
+        on_time = self._rt_began_at <= deadline and all(
+            self._rt_state_at.get(a, (-1, 0.0))[0] >= n and self._rt_state_at[a][1] <= deadline
+            for a in live)
+        self.pacer.record(n, late=not on_time)
+        states = {a: self._rt_states[a] for a in live if a in self._rt_states}
+        hosts, shares = ap_view(states, self.params.n_ues)
+        shares[self._lost_ues()] = 0.0
+        self._serve_with(self._rt_booked(), hosts, shares)
+
+    def _rt_booked(self) -> list:
+        """The decisions that arrived since the last step, as :class:`GraphDecision`."""
+        import numpy as np
+        out = []
+        for m in self._rt_decisions:
+            if hasattr(m, 'hosts'):  # a HostAssignment: every UE
+                out.append(GraphDecision(np.arange(self.params.n_ues),
+                                         np.asarray(m.hosts, dtype=np.int64), None,
+                                         float(m.decision_runtime_s), int(m.effect_step)))
+            else:
+                out.append(GraphDecision(np.array([m.ue_id]),
+                                         np.array([m.host_ap], dtype=np.int64),
+                                         np.array([m.next_interval_s]),
+                                         float(m.decision_runtime_s), int(m.effect_step)))
+        self._rt_decisions = []
+        return out
+
+    def rt_check_lost(self) -> None:
+        """Declare lost the nodes silent for ``step_timeout_s`` (run from ``tick``)."""
+        now, timeout = time.monotonic(), self.params.step_timeout_s
+        lost = sorted(node for node, t in self._rt_heard.items()
+                      if now - t > timeout and not self.barrier.is_lost(node))
+        for node in lost:
+            self.barrier.lost[node] = int(self.runner.world.step)
+        if lost:
+            self.get_logger().error(f'step {self.runner.world.step}: nothing from '
+                                    f'{", ".join(lost)} for {timeout:g} s; declared lost, '
+                                    'going on without them')
+
+    def rt_report(self, wall_s: float) -> dict:
+        """The mode's keys of ``room_sim.json`` (realtime figures are ``None`` in lockstep)."""
+        p = self.params
+        sim_s = self.runner.steps_served * p.step_s
+        out = {'mode': p.mode, 'rtf_target': p.rtf if self.realtime else None,
+               'rtf_achieved': sim_s / wall_s if wall_s > 0 and sim_s > 0 else None,
+               'late_steps': None, 'late_step_fraction': None, 'ue_steps_skipped': 0}
+        if self.realtime:
+            out.update(late_steps=self.pacer.late, late_step_fraction=self.pacer.late_fraction,
+                       ue_steps_skipped=int(sum(self._rt_skipped.values())),
+                       ue_steps_skipped_max=int(max(self._rt_skipped.values(), default=0)),
+                       first_late_steps=self.pacer.first_late,
+                       late_inputs=self._rt_late_inputs,
+                       ap_state_delay_ms=_percentiles_ms(self._rt_ap_delays))
+        return out
+
+
+def _percentiles_ms(seconds) -> dict:
+    """p50 / p90 / p99 / max of ``seconds``, in ms (``None`` without values)."""
+    import numpy as np
+    if not seconds:
+        return {'p50': None, 'p90': None, 'p99': None, 'max': None}
+    ms = np.asarray(seconds) * 1e3
+    p50, p90, p99 = np.percentile(ms, [50, 90, 99])
+    return {'p50': float(p50), 'p90': float(p90), 'p99': float(p99), 'max': float(ms.max())}

@@ -1,0 +1,118 @@
+"""Realtime mode: the wall clock paces the graph; decisions land when their messages arrive.
+
+Real Cyclone DDS on loopback, a domain per test; short runs with few UEs. Wall-clock speed
+is not asserted (the machine is shared): only that the run is paced, reports its figures,
+records a readable bag, and that the agents' decisions took effect (handovers happened).
+"""
+
+import json
+import signal
+from pathlib import Path
+
+import pytest
+
+from hlwnet_ros.bench.graph import placeholder_msnn
+from hlwnet_ros.cli.main import main as hlwnet
+from hlwnet_ros.engine.run_config import RunConfig
+from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
+from hlwnet_ros.middleware.testing import isolate
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.scenario import PRESETS, load_scenario
+
+REALTIME_KEYS = ('mode', 'rtf_target', 'rtf_achieved', 'late_steps', 'late_step_fraction',
+                 'ue_steps_skipped')
+
+
+@pytest.fixture
+def domain(monkeypatch, request):
+    """A domain of this test's own, loopback discovery."""
+    return isolate(monkeypatch, request.node.name)
+
+
+def open_with_rosbags(folder) -> int:
+    """Decode every message of the bag with rosbags' AnyReader; return the count."""
+    from rosbags.highlevel import AnyReader
+    n = 0
+    with AnyReader([Path(folder)]) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            n += 1
+    return n
+
+
+def assert_realtime_summary(summary, n_steps, rtf=1.0):
+    graph = summary['graph']
+    assert set(REALTIME_KEYS) <= set(graph), set(REALTIME_KEYS) - set(graph)
+    assert graph['mode'] == 'realtime' and graph['rtf_target'] == rtf
+    assert 0 < graph['rtf_achieved'] <= rtf * 1.01
+    assert 0 <= graph['late_steps'] <= n_steps
+    assert graph['late_step_fraction'] == pytest.approx(graph['late_steps'] / n_steps)
+    assert graph['ue_steps_skipped'] >= 0 and graph['steps_recorded'] == n_steps
+    assert graph['complete'] and summary['lost_messages'] == 0
+
+
+def test_composed_realtime_run_with_a_backhaul_delay(domain, tmp_path):
+    """MS-ATCNN, 6 UEs, 2 s at rtf 1, 20 ms delay: paced, a bag, handovers that waited."""
+    msnn = placeholder_msnn(tmp_path / 'msnn', PRESETS['ji2024'])
+    cfg = RunConfig(policy='ms-atcnn', ues=6, speed_mps=5.0, duration_s=2.0, seed=2,
+                    policy_options={'msnn_models': str(msnn)})
+    out = tmp_path / 'run'
+    outcome = run_graph(cfg, RunOptions(out_dir=str(out), compose=True, mode='realtime',
+                                        signalling_delay_s=0.02), log=lambda t: None)
+    assert outcome.exit_code == 0, outcome.message
+    summary = json.loads((out / 'summary.json').read_text())
+    assert_realtime_summary(summary, 200)
+    assert summary['graph']['run_s'] >= 2.0 * 0.95  # paced by the wall clock, not faster
+    assert summary['handovers']['total'] > 0 and summary['signalling_attempts'] > 0
+    wall = summary['signalling_latency_ms']
+    # the AP commits 20 ms of wall clock after the request; the UE acts on it then
+    assert wall['admit']['p50'] == pytest.approx(20.0, abs=0.5)
+    assert wall['end_to_end']['p50'] >= 20.0
+    assert summary['signalling_latency_sim_ms']['end_to_end']['p50'] >= 10.0
+    assert open_with_rosbags(out) == summary['messages']
+    assert summary['graph']['room_sim']['effect_mismatches'] == 0  # not compared: realtime
+    assert hlwnet(['replay', str(out), '--check']) == 0  # the bag has what the summary has
+
+
+def test_separate_processes_in_realtime(domain, tmp_path):
+    """SSS every 50 ms on a five-AP room, 3 UEs, one process per node: decisions landed."""
+    cfg = RunConfig(policy='sss', interval_s=0.05, ues=3, speed_mps=5.0, duration_s=2.0,
+                    seed=2, scenario=load_scenario('ji2024', ['lifi_grid=2']))
+    out = tmp_path / 'run'
+    outcome = run_graph(cfg, RunOptions(out_dir=str(out), mode='realtime'),
+                        log=lambda t: None)
+    assert outcome.exit_code == 0, outcome.message
+    summary = outcome.summary
+    assert_realtime_summary(summary, 200)
+    assert summary['graph']['processes'] == 10
+    assert summary['handovers']['total'] > 0
+    assert summary['graph']['live']['feedback_messages'] > 3  # updates came in over the run
+    assert open_with_rosbags(out) == summary['messages']
+    params = (out / 'params.yaml').read_text()
+    assert 'mode: realtime' in params and 'use_sim_time: false' in params
+
+
+def test_a_silent_node_in_realtime_is_lost_and_the_run_degraded(domain, tmp_path):
+    """ue_1 gets SIGKILL at step 30: declared lost after --step-timeout, exit code 3."""
+    state = {}
+
+    def arm(probe):
+        reg = probe.context.registry
+
+        def on_step(msg):
+            if msg.step == 30 and 'killed' not in state:
+                state['killed'] = True
+                next(p for p in state['procs'] if p.name == 'ue_1').signal(signal.SIGKILL)
+        probe.create_subscription(reg.message_class(topics.TYPES[topics.THROUGHPUT]),
+                                  topics.THROUGHPUT, on_step, topics.RECORDER_QOS)
+    cfg = RunConfig(policy='sss-ttt', ues=2, duration_s=3.0, seed=2,
+                    scenario=load_scenario('ji2024', ['lifi_grid=1']))
+    opts = RunOptions(out_dir=str(tmp_path), mode='realtime', step_timeout_s=1.0,
+                      on_discovered=arm, adjust_processes=lambda procs: state.update(
+                          procs=procs))
+    outcome = run_graph(cfg, opts, log=lambda t: None)
+    assert state.get('killed')
+    assert outcome.exit_code == EXIT_DEGRADED, outcome.message
+    graph = outcome.summary['graph']
+    assert graph['nodes_lost'] == ['ue_1'] and graph['room_sim']['lost']['ue_1'] >= 30
+    assert graph['steps_recorded'] == 300 and 'ue_1' in outcome.message

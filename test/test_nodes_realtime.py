@@ -1,0 +1,103 @@
+"""Realtime pacing and the emulated backhaul delay without a graph: parsing, seeds, deadlines."""
+
+import argparse
+
+import pytest
+
+from hlwnet_ros.cli import run as run_cmd
+from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.nodes.realtime_pacing import RealtimePacer
+from hlwnet_ros.nodes.signalling_delay import (commit_step, handover_delay_s,
+                                               parse_signalling_delay)
+
+
+@pytest.mark.parametrize('text, expected', [
+    ('5', (0.005, 0.0)), ('5ms', (0.005, 0.0)), ('0.005s', (0.005, 0.0)),
+    ('500us', (0.0005, 0.0)), ('5ms:2ms', (0.005, 0.002)), ('0.1s:20', (0.1, 0.02)),
+    ('0', (0.0, 0.0)), (None, (0.0, 0.0)), ('', (0.0, 0.0)), (' 10 ms : 1 ms ', (0.01, 0.001)),
+])
+def test_signalling_delay_parses_units_and_bare_milliseconds(text, expected):
+    delay, jitter = parse_signalling_delay(text)
+    assert delay == pytest.approx(expected[0]) and jitter == pytest.approx(expected[1])
+
+
+@pytest.mark.parametrize('text, message', [
+    ('fast', 'is not a duration'), ('5 min', 'is not a duration'), ('-5ms', 'must be >= 0'),
+    ('5ms:-1ms', 'must be >= 0'), ('2ms:3ms', 'must not exceed the delay'),
+    ('1:2:3', 'expected DELAY[:JITTER]'), ('nan', 'is not a duration'),
+    ('100s', 'must be at most'),
+])
+def test_a_malformed_signalling_delay_is_a_config_error_naming_the_flag(text, message):
+    with pytest.raises(ConfigError, match='--signalling-delay') as err:
+        parse_signalling_delay(text)
+    assert message in str(err.value)
+
+
+def test_each_handover_draws_its_own_deterministic_jitter():
+    """Seeded by (seed, AP, handover id): arrival order cannot change a delay."""
+    draws = [handover_delay_s(0.05, 0.01, 7, 3, (2 << 32) | k) for k in range(200)]
+    assert draws == [handover_delay_s(0.05, 0.01, 7, 3, (2 << 32) | k) for k in range(200)]
+    assert all(0.04 <= d <= 0.06 for d in draws) and len(set(draws)) == 200
+    assert draws != [handover_delay_s(0.05, 0.01, 8, 3, (2 << 32) | k) for k in range(200)]
+    assert min(draws) < 0.042 and max(draws) > 0.058  # spread over the whole +/- range
+    assert handover_delay_s(0.05, 0.0, 7, 3, 1) == 0.05
+
+
+def test_the_commit_step_is_the_first_step_at_least_the_delay_later():
+    assert commit_step(10, 0.0, 0.01) == 10  # no delay: the request's own step
+    assert commit_step(10, 0.05, 0.01) == 15
+    assert commit_step(10, 0.0501, 0.01) == 16
+    assert commit_step(10, 0.001, 0.01) == 11
+
+
+def test_the_pacer_sets_deadlines_on_the_wall_clock_and_counts_late_steps():
+    pacer = RealtimePacer(step_s=0.01, rtf=2.0)
+    pacer.start(100.0)
+    assert pacer.period_s == 0.005
+    assert pacer.begins(4) == pytest.approx(100.02) and pacer.deadline(4) == pytest.approx(
+        100.025)
+    assert pacer.late_fraction is None
+    for n, late in enumerate([False, True, False, True]):
+        pacer.record(n, late)
+    assert (pacer.late, pacer.served, pacer.late_fraction) == (2, 4, 0.5)
+    assert pacer.first_late == [1, 3]
+
+
+def _args(*argv):
+    parser = argparse.ArgumentParser(prog='hlwnet')
+    run_cmd.add_parser(parser.add_subparsers())
+    return parser.parse_args(['run', '--policy', 'ms-atcnn', *argv])
+
+
+def test_run_flags_for_realtime_and_the_delay(tmp_path):
+    opts = run_cmd.options_from(_args('--mode', 'realtime', '--rtf', '0.5', '--out',
+                                      str(tmp_path), '--signalling-delay', '20ms:5ms'))
+    assert (opts.mode, opts.rtf) == ('realtime', 0.5)
+    assert opts.signalling_delay_s == pytest.approx(0.02)
+    assert opts.signalling_jitter_s == pytest.approx(0.005)
+    lockstep = run_cmd.options_from(_args('--out', str(tmp_path)))
+    assert (lockstep.mode, lockstep.rtf, lockstep.signalling_delay_s) == ('lockstep', 1.0, 0.0)
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--mode', 'realtime', '--rtf', '0'], '--rtf must be a finite number > 0'),
+    (['--mode', 'realtime', '--rtf', '-1'], '--rtf must be'),
+    (['--rtf', '2'], '--rtf applies to --mode realtime only'),
+    (['--mode', 'realtime', '--runtime-lag', 'measured'], '--runtime-lag measured'),
+    (['--signalling-delay', '1ms:2ms'], '--signalling-delay'),
+])
+def test_bad_realtime_flags_are_config_errors(tmp_path, argv, message):
+    with pytest.raises(ConfigError, match=message):
+        run_cmd.options_from(_args('--out', str(tmp_path), *argv))
+
+
+def test_msnn_criterion_flag_reaches_the_policy_options():
+    """``hlwnet run --msnn-criterion``: the same option as ``hlwnet simulate``'s."""
+    args = _args('--msnn-criterion', 'ji2024')
+    assert args.msnn_criterion == 'ji2024'
+    assert _args().msnn_criterion is None
+    cfg = run_cmd.build_config(args)
+    assert cfg.policy_options.get('msnn_criterion') == 'ji2024'
+    with pytest.raises(ConfigError, match='msnn'):
+        run_cmd.build_config(_args('--msnn-criterion', 'ji2024', '--option',
+                                   'msnn_criterion=paper'))
