@@ -73,3 +73,12 @@ def test_bad_flags_exit_2(dirs, capsys):
     assert _run('speed', out, cache, '--scheduler', 'nowhere') == 2
     assert cli_main.main(['experiment', 'reproduction', '--out', str(out / 'missing')]) == 2
     assert 'error' in capsys.readouterr().err
+
+
+def test_a_study_without_paper_numbers_gets_its_series_table():
+    from hlwnet_ros.experiments.reproduction import _claims
+    doc = {'claims': [], 'series': {'A': {'x': [0, 10], 'y': [900.0, 850.5], 'ci95': [1, 1]},
+                                    'B': {'x': [10], 'y': [700.0], 'ci95': [1]}}}
+    lines = _claims(doc, gates=True)
+    assert '| A | 900 | 850 |' in lines and '| B | - | 700 |' in lines
+    assert _claims({'claims': []}, gates=True)[0] == 'No numeric claims (see the figure).'

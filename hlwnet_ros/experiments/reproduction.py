@@ -170,7 +170,23 @@ def _claims(doc: dict, gates: bool = True) -> list:
                      f'{_f(c["ratio"])} | {c.get("gate") or ""} | {verdict} |')
     if doc.get('skipped'):
         lines += [''] + [f'- skipped {n}: {why}' for n, why in doc['skipped'].items()]
-    return (lines if rows else ['No numeric claims (see the figure).']) + ['']
+    return (lines if rows else _series_table(doc)) + ['']
+
+
+def _series_table(doc: dict) -> list:
+    """A document without paper claims (a study beyond the paper): its series, point by point."""
+    series = doc.get('series') or {}
+    if not series:
+        return ['No numeric claims (see the figure).']
+    xs = sorted({x for s in series.values() for x in s['x']})
+    lines = ['No paper numbers to compare with; our series (mean over trials):', '',
+             '| series | ' + ' | '.join(_f(x) for x in xs) + ' |',
+             '|---|' + '---|' * len(xs)]
+    for name, s in series.items():
+        at = dict(zip(s['x'], s['y']))
+        cells = [_f(at[x]) if x in at else '-' for x in xs]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return lines
 
 
 def _why(name: str, doc: dict, docs: dict) -> list:
