@@ -36,10 +36,15 @@ ARGUMENTS = {
     'runtime_lag': ('ideal', 'ideal | measured | ji2024'),
     'policy_options': ('', 'policy options KEY=VALUE; KEY=VALUE'),
     'step_timeout_s': ('30.0', 'seconds before a silent node is declared lost'),
+    'mode': ('lockstep', 'lockstep (wait for every node) | realtime (the wall clock paces)'),
+    'rtf': ('1.0', 'realtime: target real-time factor, sim s per wall s'),
+    'signalling_delay_s': ('0.0', 'emulated backhaul delay of a handover admission, s'),
+    'signalling_jitter_s': ('0.0', 'uniform jitter of that delay, +- s'),
     'output_dir': ('', 'folder for summary.json and room_sim.json'),
 }
 #: Parameters passed as numbers (ROS parameters are typed).
-FLOATS = {'interval_s', 'speed_mps', 'duration_s', 'step_timeout_s'}
+FLOATS = {'interval_s', 'speed_mps', 'duration_s', 'step_timeout_s', 'rtf',
+          'signalling_delay_s', 'signalling_jitter_s'}
 INTS = {'n_ues', 'seed'}
 
 
@@ -49,7 +54,8 @@ def _shared(context) -> dict:
         values[name] = float(values[name])
     for name in INTS:
         values[name] = int(values[name])
-    values['use_sim_time'] = True
+    # lockstep nodes follow room_sim's /clock; in realtime every node runs on the wall clock
+    values['use_sim_time'] = values['mode'] == 'lockstep'
     return values
 
 

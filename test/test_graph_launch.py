@@ -90,3 +90,13 @@ def test_user_centric_launch_has_no_controller(launch_file):
     _, actions = _nodes(launch_file, n_ues='2', scenario_set='lifi_grid=1')
     names = [a.kwargs['name'] for a in actions if type(a).__name__ == 'Node']
     assert names == ['room_sim', 'ap_0', 'ap_1', 'ue_0', 'ue_1', 'metrics_recorder']
+
+
+def test_realtime_launch_runs_every_node_on_the_wall_clock(launch_file):
+    _, actions = _nodes(launch_file, n_ues='1', mode='realtime', rtf='0.5',
+                        signalling_delay_s='0.005', signalling_jitter_s='0.002')
+    shared = [a.kwargs['parameters'][0] for a in actions if type(a).__name__ == 'Node']
+    assert shared and all(s['use_sim_time'] is False for s in shared)
+    assert shared[0]['mode'] == 'realtime' and shared[0]['rtf'] == 0.5
+    assert shared[0]['signalling_delay_s'] == 0.005
+    assert shared[0]['signalling_jitter_s'] == 0.002
