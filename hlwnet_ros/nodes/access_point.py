@@ -6,8 +6,11 @@ MSNN of this AP's type, MODEL.md section 8.1). It keeps the set of attached UEs;
 simulator announces on ``/hlwnet/ues_done`` that every UE has finished step ``n``, it
 allocates its time (TDMA shares of ``network.allocation``) and publishes ``/ap_<k>/state``
 for step ``n``, which is also its step completion for the lockstep barrier. In realtime
-the simulator announces each step as it begins; the AP publishes its state for the newest
-step it was told of (skipping any it fell behind on).
+the simulator announces each step as it begins; with equal shares the AP publishes its
+state (stamped with the newest step it was told of) whenever it changes, and every
+:data:`RT_HEARTBEAT_S` as a heartbeat, and the announcements do not wake it; with
+proportional fairness (shares change every step) it publishes for every step it is told
+of (skipping any it fell behind on).
 
 With an emulated backhaul delay (:mod:`.signalling_delay`) an admitted UE joins the
 allocation only from its commit: in lockstep from the commit step (the first step at least
@@ -34,6 +37,9 @@ from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 from hlwnet_ros.nodes.signalling_delay import commit_step, handover_delay_s
 from hlwnet_ros.physics.geometry import ap_types
+
+RT_HEARTBEAT_S = 0.1
+"""Realtime: the longest an AP stays silent (its state goes out on every change anyway)."""
 
 
 class AccessPoint(GraphNodeMixin, Node):
@@ -71,10 +77,21 @@ class AccessPoint(GraphNodeMixin, Node):
         self.create_service(self.srv_type(topics.INTERVAL_TYPE),
                             topics.interval_service(self.ap_id), self.on_interval)
         from hlwnet_ros.middleware.validation import message_validator
-        self.create_subscription(topics.TYPES[topics.UES_DONE], topics.UES_DONE,
-                                 self.on_ues_done, topics.QOS[topics.UES_DONE],
-                                 validate=message_validator(params.n_ues, params.n_aps))
+        self._ues_done_sub = self.create_subscription(
+            topics.TYPES[topics.UES_DONE], topics.UES_DONE, self.on_ues_done,
+            topics.QOS[topics.UES_DONE], validate=message_validator(params.n_ues, params.n_aps))
         self.pf = params.scenario.allocation == 'pf'
+        self._rt_dirty = True
+        """Realtime: the state changed (or a heartbeat is due) since it was last published."""
+        self._rt_begun = False
+        """Realtime: the simulator has announced a step (nothing is published before)."""
+        self.rt_event_driven = params.realtime and not self.pf
+        if self.rt_event_driven:
+            # realtime with equal shares: the state only changes with admissions, releases
+            # and commits, so it goes out then (and as a heartbeat); the per-step
+            # announcement is read when needed and wakes nobody
+            self.set_subscription_waking(self._ues_done_sub, False)
+            self.create_timer(RT_HEARTBEAT_S, self._rt_heartbeat)
         if self.pf:  # proportional fairness needs this step's capacities and rates
             self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
             self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot,
@@ -86,6 +103,7 @@ class AccessPoint(GraphNodeMixin, Node):
     def on_admit(self, request, response):
         """Admit a UE (first leg of a handover); no admission limit (as the engine)."""
         received_ns = time.time_ns()
+        self._rt_catch_up()
         reason = self._admission_problem(request)
         response.handover_id, response.ue_id, response.ap_id = (
             request.handover_id, request.ue_id, self.ap_id)
@@ -96,6 +114,7 @@ class AccessPoint(GraphNodeMixin, Node):
         if response.accepted:
             self.admitted += 1
             self._commit(request, response, received_ns)
+            self._rt_dirty = True
         response.n_attached = len(self.attached) + len(self.joining)
         return response
 
@@ -114,6 +133,8 @@ class AccessPoint(GraphNodeMixin, Node):
         elif p.realtime:
             at_ns = received_ns + int(round(delay * 1e9))
             self.joining[ue] = at_ns
+            if self.rt_event_driven:
+                self._rt_wake_at(delay)
             response.ap_committed = to_msg(at_ns, self._time_type)
             sim_ns = from_msg(response.ap_received_sim) + int(round(delay * p.rtf * 1e9))
             response.ap_committed_sim = to_msg(sim_ns, self._time_type)
@@ -144,6 +165,7 @@ class AccessPoint(GraphNodeMixin, Node):
     def on_release(self, request, response):
         """Let a UE go (last leg of a handover)."""
         ue = int(request.ue_id)
+        self._rt_catch_up()
         response.handover_id, response.ue_id = request.handover_id, request.ue_id
         here = ue in self.attached or ue in self.joining
         response.released = request.ap_id == self.ap_id and here
@@ -151,6 +173,7 @@ class AccessPoint(GraphNodeMixin, Node):
             self.attached.discard(ue)
             self.joining.pop(ue, None)
             self.released += 1
+            self._rt_dirty = True
             response.old_ap_released = self.get_clock().wall_msg()
             response.old_ap_released_sim = (self.stamp_of(self._told) if self.params.realtime
                                             else request.release_sent_sim)
@@ -199,6 +222,7 @@ class AccessPoint(GraphNodeMixin, Node):
         if msg.role != msg.ROLE_SIMULATOR:
             return
         if self.params.realtime:  # published in tick: only the newest of a backlog
+            self._rt_begun = True
             if msg.step >= self.next_step:
                 self._told = max(self._told, int(msg.step))
                 self._pending_step = self._told
@@ -209,10 +233,36 @@ class AccessPoint(GraphNodeMixin, Node):
         self._try_publish()
 
     def tick(self) -> None:
-        """Realtime: publish the state of the newest step announced."""
+        """Realtime: publish the state of the newest step announced (when it changed)."""
         super().tick()
-        if self.params.realtime and self._pending_step is not None:
+        if self.rt_event_driven:
+            if self._rt_dirty:
+                self._rt_catch_up()  # stamp the state with the newest step announced
+                if self._rt_begun:
+                    self._pending_step = self._told
+                    self._rt_dirty = False
+                    self._try_publish()
+        elif self.params.realtime and self._pending_step is not None:
             self._try_publish()
+
+    def _rt_catch_up(self) -> None:
+        """Realtime: read the step announcements that did not wake us (the AP's sim time)."""
+        if self.rt_event_driven:
+            self.deliver_pending(self._ues_done_sub)
+
+    def _rt_heartbeat(self) -> None:
+        """Realtime: publish the state now and then, so room_sim knows this AP is alive."""
+        self._rt_dirty = True
+
+    def _rt_wake_at(self, delay_s: float) -> None:
+        """Realtime: wake the loop when a delayed admission commits (one-shot wall timer)."""
+        timer = []
+
+        def fire():
+            timer[0].cancel()
+            timer[0].destroy()
+            self._rt_dirty = True
+        timer.append(self.create_timer(max(delay_s, 1e-6), fire))
 
     def _commit_due(self, step: int) -> None:
         """Attach the joining UEs whose commit has come (step, or wall time in realtime)."""

@@ -16,8 +16,11 @@ the overdue steps are served back to back, as fast as the loop allows, and the a
 real-time factor drops below the target.
 
 **Late step.** Step ``n`` is *late* when its work was not done by its deadline
-``t0 + (n + 1) P``: its inputs were published after the deadline, or some live AP's state
-of step ``n`` had not been received by then. ``late_step_fraction`` = late steps / steps
+``t0 + (n + 1) P``: its inputs were published after the deadline, or (with proportional
+fairness, where every AP allocates every step) some live AP's state of step ``n`` had not
+been received by then. With equal shares an AP's state changes only with a handover, so
+the APs publish it on change and as a heartbeat, and room_sim serves each step with the
+newest state of every AP. ``late_step_fraction`` = late steps / steps
 served; the schedule is absolute, so once room_sim is more than one period behind it,
 every step is late until it has caught up (e.g. all of them when the machine cannot hold
 the target at all). ``rtf_achieved`` = simulated time served / wall time from the
@@ -43,6 +46,8 @@ from hlwnet_ros.nodes.sim_runner import GraphDecision
 
 MIN_WAIT_S = 1e-6
 """Shortest timer wait: an overdue deadline is served after one pass of the loop."""
+RT_NICE = -10
+"""Nice value room_sim asks for in realtime (the pacer should not wait behind the nodes)."""
 KEEP_LATE = 50
 """Late steps listed in the report (`first_late_steps`)."""
 
@@ -105,10 +110,28 @@ class RealtimeSimMixin:
         self._rt_ap_delays = []
         """Seconds from a step's beginning to the arrival of an AP's state of that step."""
         self._rt_late_inputs = 0
+        # with equal shares the APs publish only on change (access_point.RT_HEARTBEAT_S),
+        # so a step's work is the simulator's own: it is late when begun past its deadline
+        self._aps_event_driven = p.scenario.allocation != 'pf'
+        if self.realtime:
+            self._rt_raise_priority()
         if self.realtime and self.get_clock().uses_sim_time:
             raise ConfigError('parameter use_sim_time: in realtime mode room_sim paces the '
                               'steps by the wall clock and publishes /clock; start it with '
                               'use_sim_time:=false (hlwnet run does)')
+
+    def _rt_raise_priority(self) -> None:
+        """Ask the OS to run the pacer first (a lower nice value).
+
+        On a busy host a late wake-up of room_sim delays every node's step. Lowering the
+        nice value needs the privilege; without it the run goes on at normal priority
+        (logged).
+        """
+        import os
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, RT_NICE)
+        except (OSError, AttributeError) as exc:
+            self.get_logger().info(f'realtime: running at normal priority ({exc})')
 
     # --- reports --------------------------------------------------------------------------
     def rt_on_step_done(self, msg) -> None:
@@ -134,7 +157,7 @@ class RealtimeSimMixin:
         now = time.monotonic()
         self._rt_heard[topics.ap_node(a)] = now
         old = self._rt_states.get(a)
-        if old is None or msg.step > old.step:
+        if old is None or msg.step >= old.step:  # one writer: the later arrival is newer
             self._rt_states[a] = msg
             self._rt_state_at[a] = (int(msg.step), now)
             if self.phase == 'running' and msg.step == self.runner.world.step:
@@ -181,9 +204,9 @@ class RealtimeSimMixin:
         live = [a for a in range(self.params.n_aps) if not self.barrier.is_lost(topics.ap_node(a))]
         deadline = self.pacer.deadline(n)
         self._rt_late_inputs += int(self._rt_began_at > deadline)
-        on_time = self._rt_began_at <= deadline and all(
+        on_time = self._rt_began_at <= deadline and (self._aps_event_driven or all(
             self._rt_state_at.get(a, (-1, 0.0))[0] >= n and self._rt_state_at[a][1] <= deadline
-            for a in live)
+            for a in live))
         self.pacer.record(n, late=not on_time)
         states = {a: self._rt_states[a] for a in live if a in self._rt_states}
         hosts, shares = ap_view(states, self.params.n_ues)

@@ -110,10 +110,9 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
             self._snapshot_sub = self.create_subscription(
                 self._snapshot_type, topics.SNAPSHOT, self.on_snapshot, qos[topics.SNAPSHOT],
                 raw=True)
-            if not self.params.realtime:
-                # lockstep: taken with the channel state instead of on arrival, which saves
-                # this process a wake-up per step (a decision needs it only now and then)
-                self.set_subscription_waking(self._snapshot_sub, False)
+            # taken with the channel state instead of on arrival, which saves this process
+            # a wake-up per step (a decision needs it only now and then)
+            self.set_subscription_waking(self._snapshot_sub, False)
         if self.controlled:
             self.create_subscription(topics.TYPES[topics.ASSIGNMENT], topics.ASSIGNMENT,
                                      self.on_assignment, qos[topics.ASSIGNMENT],
@@ -288,8 +287,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                              n_ues=self.params.n_ues, n_aps=self.params.n_aps)
                 if msg is not None and msg.step == n:
                     self._inputs['state'] = snapshot_state(msg)
-                    if not self.realtime:
-                        self.set_subscription_waking(self._snapshot_sub, False)
+                    self.set_subscription_waking(self._snapshot_sub, False)
                     break
         return self._inputs.get('state')
 

@@ -109,10 +109,14 @@ class RealtimeAgentMixin:
         n = int(channel.step)
         due = not self.controlled and n >= self.next_due
         self._inputs = {'channel': channel}
+        if self.needs_network:
+            self.deliver_pending(self._snapshot_sub)  # it does not wake the loop by itself
         if due and self.needs_network:
             self._inputs['snapshot'] = list(self._rt_snapshots.get(n, []))
             if self._state(n) is None:
+                self.set_subscription_waking(self._snapshot_sub, True)
                 return  # its snapshot is still on the way (or a newer step comes first)
+            self.set_subscription_waking(self._snapshot_sub, False)
         if not self._ready:
             self._wait_until_heard()
         self._rt_busy = True
