@@ -218,7 +218,9 @@ class Scenario:
                               f'rate_max_mbps ({self.rate_max_mbps})')
         span = (self.lifi_grid - 1) * self.lifi_spacing_m
         if span > min(self.room_length_m, self.room_width_m):
-            raise ConfigError(f'lifi_grid x lifi_spacing_m spans {span} m, more than the room')
+            raise ConfigError(f'lifi_grid x lifi_spacing_m spans {span:g} m, more than the room '
+                              f'(room_length_m {self.room_length_m:g} m x room_width_m '
+                              f'{self.room_width_m:g} m)')
 
     # --- derived quantities ---------------------------------------------------------
     @property
