@@ -29,3 +29,10 @@ def repo_root() -> Path:
 def shared_reference(repo_root) -> Path:
     """``shared/reference`` beside the repository (the SINR oracle and the spec live there)."""
     return Path(repo_root).parent / 'shared' / 'reference'
+
+
+@pytest.fixture
+def domain(monkeypatch, request):
+    """A DDS domain of this test's own, with loopback discovery (the graph tests)."""
+    from hlwnet_ros.middleware.testing import isolate
+    return isolate(monkeypatch, request.node.name)

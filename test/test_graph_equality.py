@@ -12,17 +12,10 @@ from hlwnet_ros.bench.graph import placeholder_msnn
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
-from hlwnet_ros.middleware.testing import isolate
 from hlwnet_ros.scenario import PRESETS
 
 CASES = [('sss-ttt', None, 11), ('gt', 0.2, 12), ('ms-atcnn', None, 13)]
 """(policy, interval, seed): the issue's three policies."""
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
 
 
 @pytest.fixture(scope='module')

@@ -6,50 +6,18 @@ so the process count stays small; real Cyclone DDS on loopback, a domain per tes
 
 import json
 import signal
-from pathlib import Path
 
-import pytest
 import yaml
 
 from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
-from hlwnet_ros.middleware.testing import isolate
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.scenario import load_scenario
 
+from graph_checks import kill_at_step, open_with_rosbags
+
 SMALL = load_scenario('ji2024', ['lifi_grid=1'])
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
-
-
-def open_with_rosbags(folder) -> int:
-    """Decode every message of the bag with rosbags' AnyReader; return the count."""
-    from rosbags.highlevel import AnyReader
-    n = 0
-    with AnyReader([Path(folder)]) as reader:
-        for conn, _, raw in reader.messages():
-            reader.deserialize(raw, conn.msgtype)
-            n += 1
-    return n
-
-
-def _kill_at_step(state, name, step, sig):
-    """An ``on_discovered`` hook: send ``sig`` to process ``name`` when ``step`` is served."""
-    def arm(probe):
-        reg = probe.context.registry
-
-        def on_step(msg):
-            if msg.step == step and name not in state:
-                state[name] = True
-                next(p for p in state['procs'] if p.name == name).signal(sig)
-        probe.create_subscription(reg.message_class(topics.TYPES[topics.THROUGHPUT]),
-                                  topics.THROUGHPUT, on_step, topics.RECORDER_QOS)
-    return arm
 
 
 def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
@@ -57,7 +25,7 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     state = {}
     cfg = RunConfig(policy='sss-ttt', ues=6, duration_s=1.0, seed=4, scenario=SMALL)
     opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=2.0,
-                      on_discovered=_kill_at_step(state, 'ue_2', 10, signal.SIGKILL),
+                      on_discovered=kill_at_step(state, 'ue_2', 10, signal.SIGKILL),
                       adjust_processes=lambda procs: state.update(procs=procs))
     outcome = run_graph(cfg, opts, log=lambda t: None)
     assert state.get('ue_2'), 'the kill never happened'
@@ -82,8 +50,8 @@ def test_an_interrupted_recorder_leaves_a_finalised_bag(domain, tmp_path):
     state = {}
     cfg = RunConfig(policy='sss-ttt', ues=1, duration_s=2.0, seed=2, scenario=SMALL)
     opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=2.0,
-                      on_discovered=_kill_at_step(state, 'metrics_recorder', 30,
-                                                  signal.SIGINT),
+                      on_discovered=kill_at_step(state, 'metrics_recorder', 30,
+                                                 signal.SIGINT),
                       adjust_processes=lambda procs: state.update(procs=procs))
     run_graph(cfg, opts, log=lambda t: None)
     assert state.get('metrics_recorder')

@@ -9,22 +9,14 @@ graph with 6 UEs and the 20-UE graph are compared with the engine in
 import signal
 import sys
 
-import pytest
-
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, EXIT_FAILED, RunOptions, run_graph
-from hlwnet_ros.middleware.testing import isolate
-from hlwnet_ros.nodes import topics
 from hlwnet_ros.scenario import load_scenario
 
+from graph_checks import kill_at_step
+
 SMALL = load_scenario('ji2024', ['lifi_grid=1'])
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
 
 
 def test_separate_processes_equal_the_engine(domain, tmp_path):
@@ -74,15 +66,7 @@ def test_a_lost_agent_makes_a_degraded_run(domain, tmp_path):
     """ue_1 is killed mid-run: it is declared lost, the run completes, exit code 3."""
     state = {}
 
-    def arm(probe):
-        reg = probe.context.registry
-
-        def on_step(msg):
-            if msg.step == 5 and 'killed' not in state:
-                state['killed'] = True
-                next(p for p in state['procs'] if p.name == 'ue_1').signal(signal.SIGKILL)
-        probe.create_subscription(reg.message_class(topics.TYPES[topics.THROUGHPUT]),
-                                  topics.THROUGHPUT, on_step, topics.RECORDER_QOS)
+    arm = kill_at_step(state, 'ue_1', 5, signal.SIGKILL, flag='killed')
     opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=3.0, on_discovered=arm,
                       adjust_processes=lambda procs: state.update(procs=procs))
     outcome = run_graph(_small(ues=2), opts, log=lambda t: None)

@@ -7,7 +7,6 @@ records a readable bag, and that the agents' decisions took effect (handovers ha
 
 import json
 import signal
-from pathlib import Path
 
 import pytest
 
@@ -15,29 +14,12 @@ from hlwnet_ros.bench.graph import placeholder_msnn
 from hlwnet_ros.cli.main import main as hlwnet
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
-from hlwnet_ros.middleware.testing import isolate
-from hlwnet_ros.nodes import topics
 from hlwnet_ros.scenario import PRESETS, load_scenario
+
+from graph_checks import kill_at_step, open_with_rosbags
 
 REALTIME_KEYS = ('mode', 'rtf_target', 'rtf_achieved', 'late_steps', 'late_step_fraction',
                  'ue_steps_skipped')
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
-
-
-def open_with_rosbags(folder) -> int:
-    """Decode every message of the bag with rosbags' AnyReader; return the count."""
-    from rosbags.highlevel import AnyReader
-    n = 0
-    with AnyReader([Path(folder)]) as reader:
-        for conn, _, raw in reader.messages():
-            reader.deserialize(raw, conn.msgtype)
-            n += 1
-    return n
 
 
 def assert_realtime_summary(summary, n_steps, rtf=1.0):
@@ -96,15 +78,7 @@ def test_a_silent_node_in_realtime_is_lost_and_the_run_degraded(domain, tmp_path
     """ue_1 gets SIGKILL at step 30: declared lost after --step-timeout, exit code 3."""
     state = {}
 
-    def arm(probe):
-        reg = probe.context.registry
-
-        def on_step(msg):
-            if msg.step == 30 and 'killed' not in state:
-                state['killed'] = True
-                next(p for p in state['procs'] if p.name == 'ue_1').signal(signal.SIGKILL)
-        probe.create_subscription(reg.message_class(topics.TYPES[topics.THROUGHPUT]),
-                                  topics.THROUGHPUT, on_step, topics.RECORDER_QOS)
+    arm = kill_at_step(state, 'ue_1', 30, signal.SIGKILL, flag='killed')
     cfg = RunConfig(policy='sss-ttt', ues=2, duration_s=3.0, seed=2,
                     scenario=load_scenario('ji2024', ['lifi_grid=1']))
     opts = RunOptions(out_dir=str(tmp_path), mode='realtime', step_timeout_s=1.0,

@@ -11,31 +11,13 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 from hlwnet_ros.cli.main import main as hlwnet
-from hlwnet_ros.middleware.testing import isolate
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.signalling_latency import LEGS, SignallingLatency
 
+from graph_checks import open_with_rosbags
+
 ROOT = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
-
-
-def open_with_rosbags(folder) -> int:
-    """Decode every message of the bag with rosbags' AnyReader; return the count."""
-    from rosbags.highlevel import AnyReader
-    n = 0
-    with AnyReader([Path(folder)]) as reader:
-        for conn, _, raw in reader.messages():
-            reader.deserialize(raw, conn.msgtype)
-            n += 1
-    return n
 
 
 def assert_latency_table(table):

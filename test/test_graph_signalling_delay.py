@@ -11,14 +11,7 @@ from hlwnet_ros.bench.graph import placeholder_msnn
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.equality import engine_summary
 from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
-from hlwnet_ros.middleware.testing import isolate
 from hlwnet_ros.scenario import PRESETS
-
-
-@pytest.fixture
-def domain(monkeypatch, request):
-    """A domain of this test's own, loopback discovery."""
-    return isolate(monkeypatch, request.node.name)
 
 
 @pytest.fixture(scope='module')

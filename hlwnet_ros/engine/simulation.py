@@ -91,14 +91,18 @@ class TrialRunner:
         ues = self.scheduler.due(n)
         if len(ues):
             self._decide(state, ues)
-        for landed_ues, hosts in self.scheduler.landing(n):
-            hho, vho = self.association.apply(n, landed_ues, hosts, count=n > 0)
-            self.metrics.record_handovers(hho, vho)
+        self._land(n)
         self._serve(state)
         self.steps_served += 1
         if self.steps_served < self.n_steps:
             self.world.advance()
         return n
+
+    def _land(self, n: int) -> None:
+        """Move the UEs whose decisions take effect at step ``n`` (handovers counted)."""
+        for landed_ues, hosts in self.scheduler.landing(n):
+            hho, vho = self.association.apply(n, landed_ues, hosts, count=n > 0)
+            self.metrics.record_handovers(hho, vho)
 
     def _decide(self, state, ues: np.ndarray) -> None:
         obs = self.observations.build(state, self.association.hosts, ues)

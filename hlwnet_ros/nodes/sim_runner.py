@@ -75,29 +75,21 @@ class GraphTrialRunner(TrialRunner):
     def step(self) -> int:
         """As :meth:`TrialRunner.step`; decisions of a step nobody was due are still booked."""
         n = self.world.step
-        if self.follow_aps:
-            return self._step_following(n)
         if self.decisions and not len(self.scheduler.due(n)):
             self._decide(self.world.state(), np.zeros(0, dtype=np.int64))
         return super().step()
 
-    def _step_following(self, n: int) -> int:
-        """Book, then take the association from the APs (not from the landings), serve."""
-        if self.done:
-            raise RuntimeError('the trial has already served all its steps')
-        state = self.world.state()
-        self._decide(state, self.scheduler.due(n))
-        self.scheduler.landing(n)  # a landed decision moves nobody: the commit does
+    def _land(self, n: int) -> None:
+        """Move the UEs: with ``follow_aps`` to where the APs say (a commit moves a UE)."""
+        if not self.follow_aps:
+            super()._land(n)
+            return
+        self.scheduler.landing(n)  # consumed, so the schedule stays the engine's
         hosts = self.ap_hosts
         moved = np.flatnonzero((hosts >= 0) & (hosts != self.association.hosts))
         if len(moved):
             hho, vho = self.association.apply(n, moved, hosts[moved], count=n > 0)
             self.metrics.record_handovers(hho, vho)
-        self._serve(state)
-        self.steps_served += 1
-        if self.steps_served < self.n_steps:
-            self.world.advance()
-        return n
 
     def _serve(self, state) -> None:
         hosts, shares = self.ap_hosts, self.ap_shares
