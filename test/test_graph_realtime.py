@@ -31,6 +31,8 @@ def assert_realtime_summary(summary, n_steps, rtf=1.0):
     assert graph['late_step_fraction'] == pytest.approx(graph['late_steps'] / n_steps)
     assert graph['ue_steps_skipped'] >= 0 and graph['steps_recorded'] == n_steps
     assert graph['complete'] and summary['lost_messages'] == 0
+    room = graph['room_sim']  # the clock started once every UE was attached
+    assert room['association_wait_s'] >= 0 and room['begin_lag_ms']['p50'] is not None
 
 
 def test_composed_realtime_run_with_a_backhaul_delay(domain, tmp_path):
@@ -68,7 +70,9 @@ def test_separate_processes_in_realtime(domain, tmp_path):
     assert_realtime_summary(summary, 200)
     assert summary['graph']['processes'] == 10
     assert summary['handovers']['total'] > 0
-    assert summary['graph']['live']['feedback_messages'] > 3  # updates came in over the run
+    # agents sleep between updates: every 5th step is due, 40 per UE, none may be slept over
+    # (a late wake-up only delays an update: its steps add to ue_steps_skipped)
+    assert summary['graph']['live']['feedback_messages'] >= 0.5 * 3 * 40
     assert open_with_rosbags(out) == summary['messages']
     params = (out / 'params.yaml').read_text()
     assert 'mode: realtime' in params and 'use_sim_time: false' in params

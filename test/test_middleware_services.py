@@ -71,6 +71,36 @@ def test_async_calls_are_correlated_across_clients(mw):
                for _, _, f in futures if not f.result().accepted)
 
 
+def test_an_idle_client_does_not_wake_the_loop_for_the_others_replies(mw, monkeypatch):
+    """Every reply reaches every client of a service; only a caller's reader is listened to.
+
+    Client A calls ten times; client B (idle) is never woken for A's replies, yet B's
+    first call afterwards gets its own reply (the stale ones are skipped, not delivered).
+    """
+    if mw.__name__.endswith('rclpy_backend'):
+        pytest.skip("rclpy's executor owns its wait set")
+    srv = mw.get_service_type(ADMIT)
+    ap = mw.Node('ap_3', argv=[])
+    admit_server(ap, srv)
+    ue_a, ue_b = mw.Node('ue_a', argv=[]), mw.Node('ue_b', argv=[])
+    a = ue_a.create_client(srv, '/ap_3/admit_handover')
+    b = ue_b.create_client(srv, '/ap_3/admit_handover')
+    assert a.wait_for_service(5.0) and b.wait_for_service(5.0)
+    woken = []
+    original = b._on_replies
+    monkeypatch.setattr(b, '_on_replies', lambda: (woken.append(1), original()))
+    ap.context._handlers[b._key] = b._on_replies
+    for i in range(10):
+        future = a.call_async(srv.Request(handover_id=i, ue_id=1, from_ap=-1, to_ap=3))
+        assert ap.wait_for(future.done, 5.0) and future.result().handover_id == i
+    assert woken == []  # B's reader held A's replies without waking anyone
+    future = b.call_async(srv.Request(handover_id=99, ue_id=2, from_ap=-1, to_ap=3))
+    assert ap.wait_for(future.done, 5.0)
+    assert future.result().handover_id == 99 and future.result().ue_id == 2
+    assert woken  # listening while its own call was out
+    assert b.pending_count == 0 and a.pending_count == 0
+
+
 def test_failing_server_callback_sends_no_reply_and_keeps_serving(mw):
     """An exception in the server callback is logged; the next call is answered."""
     srv = mw.get_service_type(INTERVAL)

@@ -44,8 +44,10 @@ PROFILE = 'ros2'
 CHUNK_SIZE = 1024 * 1024
 """Uncompressed bytes per MCAP chunk (rosbag2's MCAP default is 768 KiB; mcap's 1 MiB)."""
 
-BATCH = 2048
-"""Messages buffered before they are moved into the MCAP chunk."""
+BATCH = 64
+"""Messages buffered before they are moved into the MCAP chunk. Moving costs ~45 us a
+message (the mcap writer), so small batches: a composed realtime graph shares its one loop
+with the recorder, and moving 2,048 at once held that loop for ~100 ms."""
 
 FLUSH_INTERVAL_S = 1.0
 """Longest wall time between two chunks written to disk (bounds what SIGKILL loses)."""

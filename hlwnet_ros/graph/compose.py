@@ -5,8 +5,10 @@ the controller and the recorder; the lockstep protocol and the messages are exac
 of the multi-process graph (they still go through DDS, within the process). Start-up costs
 one interpreter instead of ~70, which is what lets large graphs run on two cores.
 
-Run: ``python -m hlwnet_ros.graph.compose --ros-args --params-file run.yaml``
-(``hlwnet run --compose`` does this).
+Run: ``python -m hlwnet_ros.graph.compose [--no-recorder] --ros-args --params-file
+run.yaml`` (``hlwnet run --compose`` does this; in realtime it starts the recorder as a
+process of its own beside the container, as ``ros2 bag record`` would be, so the bag's
+writing does not share the loop that paces the steps).
 """
 
 import sys
@@ -45,9 +47,25 @@ def build_nodes(argv, recorder=True) -> list:
     return nodes
 
 
+NO_RECORDER = '--no-recorder'
+"""Flag (before ``--ros-args``): leave the recorder out; it runs as its own process
+(``hlwnet run --compose --mode realtime`` does this)."""
+
+
 def main(argv=None) -> int:
     """Entry point (``hlwnet_compose``); returns the exit code (2 for a bad parameter)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    if NO_RECORDER in argv[:argv.index('--ros-args') if '--ros-args' in argv else len(argv)]:
+        argv.remove(NO_RECORDER)
+        return run_nodes(lambda: build_nodes(argv, recorder=False), name='hlwnet_compose')
+    import os
+    if os.environ.get('HLWNET_PROFILE'):
+        import cProfile
+        prof = cProfile.Profile()
+        try:
+            return prof.runcall(run_nodes, lambda: build_nodes(argv), name='hlwnet_compose')
+        finally:
+            prof.dump_stats(os.environ['HLWNET_PROFILE'])
     return run_nodes(lambda: build_nodes(argv), name='hlwnet_compose')
 
 

@@ -22,6 +22,7 @@ from typing import Optional
 import yaml
 
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.graph.compose import NO_RECORDER
 from hlwnet_ros.graph.contract import GraphShape, expectations
 from hlwnet_ros.graph.launcher import NodeProcess, stop_all
 from hlwnet_ros.nodes import topics
@@ -89,14 +90,19 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
 def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> list:
     """The :class:`NodeProcess` of every node (not started)."""
     base = ['--ros-args', '--params-file', str(params_file)]
-    if opts.compose:
-        return [NodeProcess('hlwnet_compose', 'hlwnet_compose', base, log_dir)]
     from hlwnet_ros.nodes.deciders import uses_controller
 
     def node(name, exe, **params):
         extra = ['-r', f'__node:={name}'] + [a for k, v in params.items()
                                              for a in ('-p', f'{k}:={v}')]
         return NodeProcess(name, exe, base + extra, log_dir)
+    if opts.compose and opts.mode == 'realtime':
+        # the recorder beside the container, as `ros2 bag record` would be: its ~45 us per
+        # message of bag writing would otherwise share the one loop that paces the steps
+        return [NodeProcess('hlwnet_compose', 'hlwnet_compose', [NO_RECORDER] + base, log_dir),
+                node(topics.RECORDER_NODE, 'metrics_recorder')]
+    if opts.compose:
+        return [NodeProcess('hlwnet_compose', 'hlwnet_compose', base, log_dir)]
     procs = [node(topics.SIM_NODE, 'room_sim')]
     procs += [node(topics.ap_node(a), 'access_point', ap_id=a)
               for a in range(cfg.scenario.n_aps)]
@@ -212,7 +218,8 @@ def _cpu(procs) -> float:
 def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     """Wait for the simulator and the recorder to finish; ``None`` or the reason they did not."""
     import hlwnet_ros.middleware as mw
-    finishers = {'hlwnet_compose'} if opts.compose else {topics.SIM_NODE, topics.RECORDER_NODE}
+    finishers = {'hlwnet_compose', topics.RECORDER_NODE} if opts.compose else \
+        {topics.SIM_NODE, topics.RECORDER_NODE}
     limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
     deadline = time.monotonic() + limit
     last_rss = 0.0

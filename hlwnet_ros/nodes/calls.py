@@ -1,7 +1,9 @@
 """Asynchronous service calls with readiness waits and timeouts, for lockstep nodes.
 
-A UE agent talks to a few of the 17 APs only, so its clients are created on first use
-(creating 51 per agent up front would add thousands of endpoints to discovery). A call
+A lockstep UE agent talks to a few of the 17 APs only, so its clients are created on first
+use (creating 51 per agent up front would add thousands of endpoints to discovery; a
+realtime agent does so all the same, :mod:`.ue_realtime`, and waits with :meth:`ServiceCalls.
+all_ready`). A call
 then waits, without blocking the loop, until the server is matched, and gives up after a
 timeout; a call to a server that was matched before and has gone fails at once (a lost AP
 must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
@@ -51,6 +53,17 @@ class ServiceCalls:
         if name not in self._clients:
             self._clients[name] = self.node.create_client(srv_type, name)
         return self._clients[name]
+
+    def all_ready(self) -> bool:
+        """Whether every client made so far has its server (and the tap) matched."""
+        for name, client in self._clients.items():
+            if name in self._seen_ready:
+                continue
+            if not client.service_is_ready() or \
+                    _request_matches(client) < self.request_readers:
+                return False
+            self._seen_ready.add(name)
+        return True
 
     def call(self, srv_type, name, request, on_done) -> None:
         """Send ``request`` once ``name`` is matched; ``on_done(response or None)`` later.

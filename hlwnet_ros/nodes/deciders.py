@@ -106,6 +106,8 @@ class _AtcnnHost:
     def _load_atcnn(self, params):
         from hlwnet_ros.learning.atcnn_numpy import NumpyAtcnn
         self.atcnn = NumpyAtcnn.load(params.policy_options.get('atcnn_model'), params.scenario)
+        if 1 < params.n_ues <= self.atcnn.n_slots:
+            self.atcnn.slot_weights(params.n_ues)  # fold now (~5 ms), not at the first update
 
     def atcnn_host(self, obs, ue):
         if len(obs.rates_mbps) == 1:  # a lone UE: the best link is optimal

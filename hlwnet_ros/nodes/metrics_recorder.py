@@ -57,6 +57,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.finish_timeout_s = self.declare_parameter(
             'finish_timeout_s', 10.0, 'seconds to wait for late reports after the last '
             'step').value
+        if params.realtime:  # background work: the signalling path runs first
+            from hlwnet_ros.nodes.priority import RECORDER_NICE, set_nice
+            set_nice(RECORDER_NICE)
         self.cfg = params.run_config()
         self.controlled = uses_controller(params.policy)
         self.live = LiveMetrics(self.cfg, self.controlled)

@@ -8,6 +8,7 @@ writing the summary) sets ``exit_code``, which ends the process once every node 
 ``finishes`` has done so. Others spin until Ctrl-C / SIGTERM (``ros2 launch`` stops them).
 """
 
+import gc
 import signal
 import sys
 import traceback
@@ -61,6 +62,10 @@ def run_nodes(factory, *, name='node') -> int:
     try:
         nodes = factory()
         nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
+        # what start-up made lives as long as the process: keep it out of the cyclic
+        # collector's full passes (tens of ms in a composed graph, a missed realtime step)
+        gc.collect()
+        gc.freeze()
         return spin_nodes(nodes)
     except HlwnetError as err:
         print(f'{name}: error: {err}', file=sys.stderr, flush=True)

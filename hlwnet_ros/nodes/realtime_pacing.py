@@ -11,7 +11,10 @@ timer fires and room_sim serves step ``n`` with what has arrived:
 * each AP's newest ``ApState``: a UE is where its APs say it is, so a decision takes
   effect when its handover has been committed (the runner follows the APs);
 
-then it begins step ``n + 1`` at once. room_sim never skips a step: when it falls behind,
+then it begins step ``n + 1`` at once. The clock starts after the initial association:
+room_sim publishes step 0, and once the APs report every live UE attached it sets ``t0``
+so that step 0's deadline is that moment (:meth:`RealtimeSimMixin.rt_try_start_clock`).
+room_sim never skips a step: when it falls behind,
 the overdue steps are served back to back, as fast as the loop allows, and the achieved
 real-time factor drops below the target.
 
@@ -28,8 +31,10 @@ beginning of step 0 to the serving of the last step (<= ``rtf``; equal when the 
 was served on time).
 
 Diagnostics in ``room_sim.json``: ``first_late_steps``, ``late_inputs`` (steps begun after
-their own deadline) and ``ap_state_delay_ms`` (from a step's beginning to the arrival of
-each AP's state of that step: what makes steps late when it exceeds ``P``).
+their own deadline), ``begin_lag_ms`` (from a step's scheduled beginning to the
+publication of its inputs), ``ap_state_delay_ms`` (from a step's beginning to the arrival
+of each AP's state of that step: what makes steps late under proportional fairness when
+it exceeds ``P``) and ``association_wait_s``.
 
 **Liveness.** A UE agent, the controller or an AP from which nothing (heartbeat
 ``StepDone``, feedback, assignment, AP state) has arrived for ``step_timeout_s`` is
@@ -46,8 +51,6 @@ from hlwnet_ros.nodes.sim_runner import GraphDecision
 
 MIN_WAIT_S = 1e-6
 """Shortest timer wait: an overdue deadline is served after one pass of the loop."""
-RT_NICE = -10
-"""Nice value room_sim asks for in realtime (the pacer should not wait behind the nodes)."""
 KEEP_LATE = 50
 """Late steps listed in the report (`first_late_steps`)."""
 
@@ -110,6 +113,10 @@ class RealtimeSimMixin:
         self._rt_ap_delays = []
         """Seconds from a step's beginning to the arrival of an AP's state of that step."""
         self._rt_late_inputs = 0
+        self._rt_lags = []
+        """Seconds from each step's scheduled beginning to its inputs' publication."""
+        self.association_wait_s = None
+        """Wall seconds from step 0's inputs to the clock's start (every UE attached)."""
         # with equal shares the APs publish only on change (access_point.RT_HEARTBEAT_S),
         # so a step's work is the simulator's own: it is late when begun past its deadline
         self._aps_event_driven = p.scenario.allocation != 'pf'
@@ -121,17 +128,11 @@ class RealtimeSimMixin:
                               'use_sim_time:=false (hlwnet run does)')
 
     def _rt_raise_priority(self) -> None:
-        """Ask the OS to run the pacer first (a lower nice value).
-
-        On a busy host a late wake-up of room_sim delays every node's step. Lowering the
-        nice value needs the privilege; without it the run goes on at normal priority
-        (logged).
-        """
-        import os
-        try:
-            os.setpriority(os.PRIO_PROCESS, 0, RT_NICE)
-        except (OSError, AttributeError) as exc:
-            self.get_logger().info(f'realtime: running at normal priority ({exc})')
+        """Ask the OS to run the pacer first (:mod:`.priority`; logged when not allowed)."""
+        from hlwnet_ros.nodes.priority import SIMULATOR_NICE, set_nice
+        error = set_nice(SIMULATOR_NICE)
+        if error:
+            self.get_logger().info(f'realtime: running at normal priority ({error})')
 
     # --- reports --------------------------------------------------------------------------
     def rt_on_step_done(self, msg) -> None:
@@ -148,7 +149,7 @@ class RealtimeSimMixin:
         self._rt_heard[node] = time.monotonic()
         if self.controlled and node != topics.CONTROLLER_NODE:
             return  # the agents echo the controller's hosts; its assignment is the decision
-        if self.phase == 'running' and not self.barrier.is_lost(node):
+        if self.phase in ('associating', 'running') and not self.barrier.is_lost(node):
             self._rt_decisions.append(msg)
 
     def rt_on_ap_state(self, msg) -> None:
@@ -165,22 +166,60 @@ class RealtimeSimMixin:
 
     # --- pacing ---------------------------------------------------------------------------
     def rt_begin_run(self) -> None:
-        """Step 0 begins now."""
+        """Publish step 0 and wait for the initial association (the clock starts after)."""
         now = time.monotonic()
-        self.pacer.start(now)
         nodes = [topics.ue_node(k) for k in range(self.params.n_ues)]
         nodes += [topics.ap_node(a) for a in range(self.params.n_aps)]
         nodes += [topics.CONTROLLER_NODE] if self.controlled else []
         self._rt_heard = {node: now for node in nodes}
+        self._rt_associating_since = now
+        self.phase = 'associating'
+        self._rt_publish_step()
+
+    def rt_try_start_clock(self) -> None:
+        """Start the wall clock once every live UE is attached (run from ``tick``).
+
+        Every UE decides at step 0, so its first update is one burst of decisions,
+        interval requests and admissions from every agent at once; on a small host it puts
+        the simulator a hundred milliseconds behind the clock before the run has begun.
+        Like a network whose users are associated before a measurement starts, the clock
+        starts when the APs report every live UE attached (or after ``step_timeout_s``):
+        step 0's deadline is then, and step 1 follows one period later.
+        """
+        self.rt_check_lost()
+        now = time.monotonic()
+        live_aps = [a for a in range(self.params.n_aps)
+                    if not self.barrier.is_lost(topics.ap_node(a))]
+        hosts, _ = ap_view({a: self._rt_states[a] for a in live_aps if a in self._rt_states},
+                           self.params.n_ues)
+        waiting = [k for k in range(self.params.n_ues)
+                   if hosts[k] < 0 and not self.barrier.is_lost(topics.ue_node(k))]
+        if waiting and now - self._rt_associating_since < self.params.step_timeout_s:
+            return
+        if waiting:
+            self.get_logger().warn(f'realtime: UEs {waiting} not attached after '
+                                   f'{self.params.step_timeout_s:g} s; starting the clock')
+        self.pacer.start(now - self.pacer.period_s)
+        self._wall['first_step'] = self.pacer.t0
+        self.association_wait_s = now - self._rt_associating_since
         self.phase = 'running'
-        self._rt_begin()
+        self._rt_schedule_deadline(0)
 
     def _rt_begin(self) -> None:
+        n = self._rt_publish_step()
+        self._rt_lags.append(self._rt_began_at - self.pacer.begins(n))
+        self._rt_schedule_deadline(n)
+
+    def _rt_publish_step(self) -> int:
+        """Publish the current step's inputs and announce it to the APs; return the step."""
         n = self._publish_inputs()
         self._rt_began_at = time.monotonic()
         done = self._types[topics.UES_DONE]
         self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
                                                 role=done.ROLE_SIMULATOR))
+        return n
+
+    def _rt_schedule_deadline(self, n: int) -> None:
         wait = self.pacer.deadline(n) - time.monotonic()
         timer = []
         timer.append(self.create_timer(max(wait, MIN_WAIT_S), lambda: self._rt_due(timer[0])))
@@ -255,7 +294,9 @@ class RealtimeSimMixin:
                        ue_steps_skipped_max=int(max(self._rt_skipped.values(), default=0)),
                        first_late_steps=self.pacer.first_late,
                        late_inputs=self._rt_late_inputs,
-                       ap_state_delay_ms=_percentiles_ms(self._rt_ap_delays))
+                       ap_state_delay_ms=_percentiles_ms(self._rt_ap_delays),
+                       begin_lag_ms=_percentiles_ms(self._rt_lags),
+                       association_wait_s=self.association_wait_s)
         return out
 
 

@@ -191,6 +191,8 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             self._start()
         elif self.phase == 'running':
             self.rt_check_lost()
+        elif self.phase == 'associating':
+            self.rt_try_start_clock()
         elif self.phase in ('ues', 'aps'):
             if self.barrier.expired():
                 lost = self.barrier.declare_missing_lost()

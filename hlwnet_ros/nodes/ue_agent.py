@@ -102,9 +102,9 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                                               qos[topics.STEP_DONE])
         n_ues, n_aps = self.params.n_ues, self.params.n_aps
         from hlwnet_ros.middleware.validation import message_validator
-        self.create_subscription(topics.CHANNEL_STATE_TYPE, topics.channel_state(self.ue),
-                                 self.on_channel_state, topics.CHANNEL_STATE_QOS,
-                                 validate=message_validator(n_ues=n_ues, n_aps=n_aps))
+        self.channel_sub = None
+        if not self.params.realtime:  # realtime: once the AP services are matched
+            self.subscribe_channel_state()
         if self.needs_network:
             self._snapshot_type = self.msg_type(topics.TYPES[topics.SNAPSHOT])
             self._snapshot_sub = self.create_subscription(
@@ -122,6 +122,14 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                                      qos[topics.FEEDBACK],
                                      validate=message_validator(n_ues=n_ues, n_aps=n_aps))
         self.subscribe_topology()
+
+    def subscribe_channel_state(self) -> None:
+        """Subscribe to this UE's channel state (room_sim waits for this reader)."""
+        from hlwnet_ros.middleware.validation import message_validator
+        self.channel_sub = self.create_subscription(
+            topics.CHANNEL_STATE_TYPE, topics.channel_state(self.ue), self.on_channel_state,
+            topics.CHANNEL_STATE_QOS,
+            validate=message_validator(n_ues=self.params.n_ues, n_aps=self.params.n_aps))
 
     # --- inputs -----------------------------------------------------------------------
     def on_channel_state(self, msg) -> None:
@@ -368,7 +376,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         super().tick()
         self.calls.poll()
         if self.realtime:
-            self.rt_try()
+            self.rt_tick()
         elif not self._busy and 'channel' in self._inputs:
             self._try_start()
 

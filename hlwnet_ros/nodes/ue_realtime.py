@@ -1,75 +1,118 @@
-"""A UE agent in realtime mode: act on the newest channel state, never wait for the others.
+"""A UE agent in realtime mode: sleep until its next update, act on the newest channel state.
 
 The simulator follows the wall clock and does not wait for the agents
-(:mod:`.realtime_pacing`), so an agent that falls behind skips steps: it always works on
-the newest channel state it has (counting the steps it skipped), taken after each pass of
-the loop. On that step it decides
-when due (``step >= next due``, for both schedules: a late step still decides), publishes
-its ``UeFeedback`` with the effect step ``n`` (no modelled lag: the real one is the time
-the messages take) and signals the handover at once. Handovers run asynchronously while
-the agent goes on with later steps; while one is in flight only the newest target waits.
-A controller-run agent applies each new ``HostAssignment`` as soon as it arrives.
+(:mod:`.realtime_pacing`). A UE only has work at its own updates (every few hundred ms
+under MS-ATCNN), so its channel state does not wake the agent: each arriving state would
+cost the process a wake-up, 100 a second, for nothing (on a 2-core host those wake-ups
+are what makes the simulator late). The agent sleeps on a wall timer until shortly
+before its next due step (step ``s`` begins at ``t0 + s P``, ``P = step_s / rtf``, with
+``t0`` estimated from the states of steps >= 1 it has seen), then listens to its channel state again; on
+the first state of a step at or after the due one it decides (for both schedules: a late step still decides), publishes its
+``UeFeedback`` with the effect step ``n`` (no modelled lag: the real one is the time the
+messages take) and signals the handover at once. Handovers run asynchronously; while one
+is in flight only the newest target waits. A controller-run agent applies each new
+``HostAssignment`` as soon as it arrives, with the newest channel state it has.
+
+``steps_skipped`` counts, over all updates, the steps from the due step to the step the
+decision was taken at (0 when every update is on time).
 
 ``StepDone`` is a heartbeat here (the simulator's liveness check): every
-:data:`HEARTBEAT_STEPS` processed steps, at every update and for the last step, carrying
-``steps_skipped``. ``last-reported`` information uses whatever reports have arrived.
-The service clients of the :data:`PREFETCH_APS` strongest APs and the WiFi AP (and the
-release client of the host) are created ahead of need, so a handover does not wait for
-their discovery.
+:data:`HEARTBEAT_S` of wall time, at every update, carrying ``steps_skipped``.
+``last-reported`` information uses whatever reports have arrived.
+
+Before the run, the agent creates the service clients of every AP (admission, release
+and, under MS-ATCNN, the update interval) and subscribes to its channel state only once
+they are all matched: room_sim waits for that subscription, so no handover of the run
+waits for a discovery, and no endpoint announcement interrupts the run.
 """
 
 import time
 
-import numpy as np
-
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import raw_step
 
 HEARTBEAT_STEPS = 10
-"""Processed steps between two ``StepDone`` heartbeats of a realtime agent."""
+"""Steps between two ``StepDone`` heartbeats of the realtime controller."""
+HEARTBEAT_S = 0.2
+"""Wall seconds between two ``StepDone`` heartbeats of a realtime agent."""
 KEEP_SNAPSHOTS = 4
 """Raw snapshots kept (the newest steps): an agent decides on its channel state's step."""
-PREFETCH_APS = 6
-"""Admission clients made ahead of need, for the strongest APs and the WiFi AP: a client's
-first use waits for its discovery (tens of ms across processes), which realtime measures."""
+WAKE_EARLY_STEPS = 1.0
+"""How many steps before its due step an agent starts listening to its channel state."""
 
 
 class RealtimeAgentMixin:
     """The realtime half of :class:`~.ue_agent.UeAgent` (methods prefixed ``rt_``)."""
 
     def init_realtime(self) -> None:
-        """Realtime state; a wall clock is needed for delayed handover replies."""
+        """Realtime state, and the clients of every AP (created now, matched before step 0)."""
         self.realtime = self.params.realtime
         self.steps_skipped = 0
         self._rt_latest = None
+        self._rt_t0 = float('inf')
         self._rt_done = -1
-        self._rt_beat = -HEARTBEAT_STEPS
+        self._rt_beat_at = 0.0
         self._rt_busy = False
         self._rt_snapshots = {}
         self._rt_assigned = -1
         self._rt_waiting_assignment = None
-        self._rt_prefetched = set()
-        self._rt_prefetched_for = None
-        if self.realtime and self.params.signalling_delay_s > 0 and \
-                self.get_clock().uses_sim_time:
+        self._rt_timer = None
+        self._rt_timer_due = None
+        self._rt_listen_for = None
+        self._rt_period_s = self.params.step_s / self.params.rtf
+        self._rt_clients_since = time.monotonic()
+        if not self.realtime:
+            return
+        if self.params.signalling_delay_s > 0 and self.get_clock().uses_sim_time:
             raise ConfigError('parameter use_sim_time: in realtime mode a delayed handover '
                               'reply is held on a wall timer; start the agent with '
                               'use_sim_time:=false (hlwnet run does)')
+        for a in range(self.params.n_aps):
+            self.calls.client(self.signalling.admit_type, topics.admit_service(a))
+            self.calls.client(self.signalling.release_type, topics.release_service(a))
+            if getattr(self.decider, 'asks_msnn', False):
+                self.calls.client(self.srv_type(topics.INTERVAL_TYPE),
+                                  topics.interval_service(a))
 
     def rt_current_step(self) -> int:
-        """The newest step this agent knows of."""
-        return int(self._rt_latest.step) if self._rt_latest is not None else 0
+        """The step the simulator is in now, from the clock (for stamps and heartbeats).
+
+        Estimated from ``t0`` rather than by taking the pending channel states: decoding
+        them would put a fraction of a millisecond into the handover legs being timed.
+        """
+        if self._rt_latest is None:
+            return 0
+        latest = int(self._rt_latest.step)
+        if self._rt_t0 == float('inf'):
+            return latest
+        now_step = int((time.monotonic() - self._rt_t0) // self._rt_period_s)
+        return max(latest, min(now_step, self.params.n_steps - 1))
+
+    def _rt_subscribe_when_ready(self) -> None:
+        """Subscribe to the channel state once every client is matched (see the docstring)."""
+        waited = time.monotonic() - self._rt_clients_since
+        if not self.calls.all_ready() and waited < self.params.step_timeout_s:
+            return
+        if waited >= self.params.step_timeout_s:
+            self.get_logger().warn(f'realtime: not every AP service was matched within '
+                                   f'{self.params.step_timeout_s:g} s; going on')
+        self.subscribe_channel_state()
 
     # --- inputs ---------------------------------------------------------------------------
     def rt_on_channel_state(self, msg) -> None:
         """Keep the newest channel state (worked on in ``tick``, once the queue is drained)."""
         if msg.ue_id != self.ue or msg.step <= self._rt_done:
             return
+        now = time.monotonic()
+        # the simulator begins step s >= 1 at t0 + s P; a state arrives (or is taken) after
+        # that, so the earliest offset seen is the best estimate of t0 (step 0 is published
+        # before the clock starts, at the initial association)
+        if msg.step >= 1:
+            self._rt_t0 = min(self._rt_t0, now - int(msg.step) * self._rt_period_s)
         if self._rt_latest is None or msg.step > self._rt_latest.step:
             self._rt_latest = msg
-            self._heard_at = time.monotonic()
-            if self._rt_waiting_assignment is not None:
-                self.rt_on_assignment(self._rt_waiting_assignment)
+            self._heard_at = now
 
     def rt_on_snapshot(self, data) -> None:
         """Keep the newest raw snapshots (decoded only when a decision needs one)."""
@@ -84,6 +127,8 @@ class RealtimeAgentMixin:
         """Apply a newer controller assignment at once (feedback, then the handover)."""
         if msg.step <= self._rt_assigned:
             return
+        if self.channel_sub is not None:
+            self.deliver_pending(self.channel_sub)
         channel = self._rt_latest
         if channel is None:  # nothing known of the UE yet: apply with the first state
             self._rt_waiting_assignment = msg
@@ -97,6 +142,18 @@ class RealtimeAgentMixin:
         self.rt_signal()
 
     # --- the step -------------------------------------------------------------------------
+    def rt_tick(self) -> None:
+        """Run from ``tick``: subscribe when ready, beat, work, then plan the next wake-up."""
+        if self.channel_sub is None:
+            self._rt_subscribe_when_ready()
+            return
+        if time.monotonic() - self._rt_beat_at >= HEARTBEAT_S:
+            self._rt_heartbeat(self.rt_current_step())
+        if self._rt_waiting_assignment is not None and self._rt_latest is not None:
+            self.rt_on_assignment(self._rt_waiting_assignment)
+        self.rt_try()
+        self._rt_plan_wake()
+
     def rt_try(self) -> None:
         """Work on the newest channel state, if it is new and its inputs are there.
 
@@ -108,6 +165,8 @@ class RealtimeAgentMixin:
             return
         n = int(channel.step)
         due = not self.controlled and n >= self.next_due
+        if not due and self.host >= 0:
+            return  # nothing to do at this step (a controller-run UE acts on assignments)
         self._inputs = {'channel': channel}
         if self.needs_network:
             self.deliver_pending(self._snapshot_sub)  # it does not wake the loop by itself
@@ -122,6 +181,7 @@ class RealtimeAgentMixin:
         self._rt_busy = True
         self._started = time.perf_counter()
         if due:
+            self.steps_skipped += n - self.next_due
             self._decide(n)  # ends in rt_land (possibly after the MSNN call)
         else:
             self.rt_land(n)
@@ -134,30 +194,7 @@ class RealtimeAgentMixin:
             landed = [landed[-1] if landed else int(self._inputs['channel'].host_ap)]
         self._rt_queue(landed)
         self.rt_signal()
-        self._rt_prefetch(self._inputs['channel'])
         self._rt_finish(n, decided=bool(landed))
-
-    def _rt_prefetch(self, channel) -> None:
-        """Create the clients a next handover may need (discovery runs meanwhile).
-
-        Only when the host changed: each new client re-announces the process's endpoints
-        (``ros_discovery_info``), which costs in a composed graph.
-        """
-        if self._rt_prefetched_for == self.host:
-            return
-        self._rt_prefetched_for = self.host
-        from hlwnet_ros.nodes import topics
-        sinr = np.asarray(channel.sinr_db, dtype=float)
-        wanted = {('admit', int(a)) for a in np.argsort(-sinr)[:PREFETCH_APS]}
-        wanted.add(('admit', self.params.scenario.wifi_index))
-        if self.host >= 0:
-            wanted.add(('release', self.host))
-        for kind, a in wanted - self._rt_prefetched:
-            if kind == 'admit':
-                self.calls.client(self.signalling.admit_type, topics.admit_service(a))
-            else:
-                self.calls.client(self.signalling.release_type, topics.release_service(a))
-        self._rt_prefetched |= wanted
 
     def _rt_queue(self, targets) -> None:
         self._targets += list(targets)
@@ -177,16 +214,76 @@ class RealtimeAgentMixin:
         self._handover(int(channel.step), self._targets.pop(0), channel, self.rt_signal)
 
     def _rt_finish(self, n: int, decided: bool) -> None:
-        self.steps_skipped += n - self._rt_done - 1
         self._rt_done = n
-        last = n >= self.params.n_steps - 1
-        if decided or last or n - self._rt_beat >= HEARTBEAT_STEPS:
-            self._rt_beat = n
-            self.done_pub.publish(self._done_type(
-                stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE,
-                entity_id=self.ue, compute_s=time.perf_counter() - self._started,
-                steps_skipped=self.steps_skipped))
+        if decided:
+            self._rt_heartbeat(n, time.perf_counter() - self._started)
         for old in [s for s in self._rt_snapshots if s <= n]:
             del self._rt_snapshots[old]
         self._inputs = {}
         self._rt_busy = False
+        self._rt_plan_wake()
+
+    def _rt_heartbeat(self, n: int, compute_s: float = 0.0) -> None:
+        """``StepDone`` of step ``n``: ``compute_s`` of an update, 0 for a plain beat."""
+        self._rt_beat_at = time.monotonic()
+        self.done_pub.publish(self._done_type(
+            stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE,
+            entity_id=self.ue, compute_s=compute_s, steps_skipped=self.steps_skipped))
+
+    # --- sleeping between updates ---------------------------------------------------------
+    def _rt_plan_wake(self) -> None:
+        """Listen to the channel state only when a state is needed, else sleep on a timer.
+
+        Needed: before the first state of a step >= 1 (the initial association, and
+        ``t0`` unknown), and from :data:`WAKE_EARLY_STEPS` before the due step on. A
+        controller-run agent never needs one to wake it (its assignments do). Run after
+        every pass of the loop (a composed graph ticks every node each pass): a timer or a
+        listen set for the current due step stays as it is.
+        """
+        if self.channel_sub is None or self._rt_busy:
+            return
+        if self._rt_latest is None or self.host < 0 or self._rt_t0 == float('inf'):
+            self.set_subscription_waking(self.channel_sub, True)
+            return
+        if self.controlled:
+            self.set_subscription_waking(self.channel_sub, False)
+            return
+        if self._rt_listen_for == self.next_due or (
+                self._rt_timer is not None and self._rt_timer_due == self.next_due):
+            return
+        wake_at = self._rt_t0 + (self.next_due - WAKE_EARLY_STEPS) * self._rt_period_s
+        self._rt_sleep_or_listen(wake_at - time.monotonic())
+
+    def _rt_sleep_or_listen(self, wake_in: float) -> None:
+        self._rt_cancel_timer()
+        if wake_in <= 0:
+            self._rt_listen_for = self.next_due
+            self.set_subscription_waking(self.channel_sub, True)
+            return
+        self._rt_listen_for = None
+        self.set_subscription_waking(self.channel_sub, False)
+        self._rt_timer = self.create_timer(wake_in, self._rt_wake)
+        self._rt_timer_due = self.next_due
+
+    def _rt_wake(self) -> None:
+        """The due step should be near: take what arrived; listen, or sleep again.
+
+        When the simulator runs behind the clock the due step is still some steps away:
+        the agent sleeps for those steps instead of listening through them (listening
+        would add to the load that keeps the simulator behind).
+        """
+        self._rt_cancel_timer()
+        self.deliver_pending(self.channel_sub)
+        if self._rt_busy or self._rt_latest is None:
+            return
+        steps_left = self.next_due - int(self._rt_latest.step) - WAKE_EARLY_STEPS
+        self._rt_sleep_or_listen((steps_left - 0.5) * self._rt_period_s)
+
+    def _rt_cancel_timer(self) -> None:
+        if self._rt_timer is None:
+            return
+        self._rt_timer.cancel()
+        destroy = getattr(self._rt_timer, 'destroy', None)
+        if destroy is not None:
+            destroy()
+        self._rt_timer = None

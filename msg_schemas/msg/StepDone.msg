@@ -16,5 +16,5 @@ uint64 step                         # the completed step
 uint8 role                          # ROLE_*
 int32 entity_id                     # ue_id for ROLE_UE, ap_id for ROLE_AP, else 0
 float64 compute_s                   # wall-clock time the sender spent on the step, seconds
-uint64 steps_skipped                # realtime UE agents: steps skipped so far (cumulative;
-                                    # it acts on the newest channel state only)
+uint64 steps_skipped                # realtime UE agents: steps by which their updates came
+                                    # after the due step so far (cumulative)

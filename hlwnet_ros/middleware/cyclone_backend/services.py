@@ -188,7 +188,22 @@ class Client:
         self._auto_seq = _has_seq(srv_type.Request)
         self._seq = 0
         self._pending = {}
+        self._ctx = ctx
         self._key = ctx.add_handler(self._io.condition, self._on_replies)
+        self._waking = True
+        # Every reply of the service reaches every client of it (ROS 2's design): an idle
+        # client would wake its process for the other clients' replies, so it listens only
+        # while a call of its own is out (what arrived meanwhile is discarded on the next take).
+        self._set_waking(False)
+
+    def _set_waking(self, waking: bool) -> None:
+        if waking == self._waking:
+            return
+        self._waking = waking
+        if waking:
+            self._ctx.waitset.attach(self._io.condition, self._key)
+        else:
+            self._ctx.waitset.detach(self._key)
 
     @property
     def gids(self):
@@ -207,10 +222,12 @@ class Client:
         request.serialize_into(buf)
         future = Future()
         self._pending[self._seq] = future
+        self._set_waking(True)
         try:
             write_bytes(self._io.writer._ref, bytes(buf), self.service_name)
         except Exception as exc:  # noqa: BLE001 - surfaces through the future
             del self._pending[self._seq]
+            self._set_waking(bool(self._pending))
             future.set_exception(exc)
         return future
 
@@ -230,6 +247,8 @@ class Client:
             except Exception:  # noqa: BLE001 - a done callback failed; keep spinning
                 self._logger.error(f'a done callback of {self.service_name} raised',
                                    throttle_duration_sec=1.0)
+        if not self._pending:
+            self._set_waking(False)
 
     def service_is_ready(self) -> bool:
         """Whether a server's request reader and reply writer are both matched."""
@@ -250,6 +269,8 @@ class Client:
         for seq, pending in list(self._pending.items()):
             if pending is future:
                 del self._pending[seq]
+        if not self._pending:
+            self._set_waking(False)
 
     @property
     def pending_count(self) -> int:
