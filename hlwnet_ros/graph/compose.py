@@ -58,14 +58,6 @@ def main(argv=None) -> int:
     if NO_RECORDER in argv[:argv.index('--ros-args') if '--ros-args' in argv else len(argv)]:
         argv.remove(NO_RECORDER)
         return run_nodes(lambda: build_nodes(argv, recorder=False), name='hlwnet_compose')
-    import os
-    if os.environ.get('HLWNET_PROFILE'):
-        import cProfile
-        prof = cProfile.Profile()
-        try:
-            return prof.runcall(run_nodes, lambda: build_nodes(argv), name='hlwnet_compose')
-        finally:
-            prof.dump_stats(os.environ['HLWNET_PROFILE'])
     return run_nodes(lambda: build_nodes(argv), name='hlwnet_compose')
 
 
