@@ -104,6 +104,13 @@ def test_discovery_precedence():
     assert dc.apply(env) == 'user' and env[dc.URI_ENV] == '<CycloneDDS/>'
     with pytest.raises(ConfigError, match='names no host'):
         dc.apply({dc.PEERS_ENV: ' , '})
+    env = {dc.PEERS_ENV: '10.123.0.1,10.123.0.2', dc.INTERFACE_ENV: '10.123.0.2'}
+    assert dc.apply(env) == 'peers'
+    assert '<NetworkInterface address="10.123.0.2"/>' in env[dc.URI_ENV]
+    with pytest.raises(ConfigError, match='HLWNET_DDS_INTERFACE must name one address'):
+        dc.apply({dc.PEERS_ENV: 'a', dc.INTERFACE_ENV: '10.0.0.1,10.0.0.2'})
+    with pytest.raises(ConfigError, match='HLWNET_DDS_INTERFACE: invalid host'):
+        dc.apply({dc.PEERS_ENV: 'a', dc.INTERFACE_ENV: '<x>'})
 
 
 def test_participant_limit_stays_inside_the_port_range(monkeypatch, capsys):

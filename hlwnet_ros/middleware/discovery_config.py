@@ -8,7 +8,8 @@ necessary for 100+ processes are included: SPDP every 5 s and a 300 s initial lo
 prune delay, so a lost first SPDP datagram does not separate two participants for good.
 
 Precedence: a ``CYCLONEDDS_URI`` the user set is left alone; else ``HLWNET_DDS_PEERS``
-(comma-separated hosts) gives an explicit multi-host configuration; else loopback.
+(comma-separated hosts) gives an explicit multi-host configuration, on the interface with
+address ``HLWNET_DDS_INTERFACE`` if that is set; else loopback.
 :func:`apply` must run before the first participant of the process is created.
 """
 
@@ -33,6 +34,8 @@ LOOPBACK_FRAGMENT = '62000B'
 """Fragment size on loopback (Cyclone's default is 1344 B, sized for Ethernet)."""
 
 PEERS_ENV = 'HLWNET_DDS_PEERS'
+INTERFACE_ENV = 'HLWNET_DDS_INTERFACE'
+"""With :data:`PEERS_ENV`: the address of the network interface DDS uses."""
 URI_ENV = 'CYCLONEDDS_URI'
 
 # DDSI port mapping: unicast port = PB + DG * domain + d3 + PG * participant index.
@@ -63,9 +66,13 @@ def loopback_xml(domain: int = 0) -> str:
                 internal='<MultipleReceiveThreads>false</MultipleReceiveThreads>')
 
 
-def peers_xml(peers, domain: int = 0) -> str:
-    """Cyclone XML for explicit unicast discovery of ``peers`` (multi-host, no multicast)."""
-    return _xml(peers, interface=None, max_participants=participant_limit_for(domain))
+def peers_xml(peers, domain: int = 0, interface=None) -> str:
+    """Cyclone XML for explicit unicast discovery of ``peers`` (multi-host, no multicast).
+
+    ``interface``: the address of the one network interface to use (default: Cyclone's
+    choice, which prefers a non-loopback interface).
+    """
+    return _xml(peers, interface=interface, max_participants=participant_limit_for(domain))
 
 
 def _xml(peers, interface, max_participants, general='', internal=''):
@@ -84,12 +91,12 @@ def _xml(peers, interface, max_participants, general='', internal=''):
             + '</Domain></CycloneDDS>')
 
 
-def parse_peers(text: str):
+def parse_peers(text: str, name: str = PEERS_ENV):
     """Hosts of ``HLWNET_DDS_PEERS`` (``'10.0.0.2, 10.0.0.3'``)."""
     peers = [p.strip() for p in text.split(',') if p.strip()]
     for peer in peers:
         if any(c in peer for c in '<>"&\' '):
-            raise ConfigError(f'{PEERS_ENV}: invalid host {peer!r}')
+            raise ConfigError(f'{name}: invalid host {peer!r}')
     if not peers:
         raise ConfigError(f'{PEERS_ENV} is set but names no host; unset it for loopback')
     return peers
@@ -100,7 +107,14 @@ def describe(environ=None):
     env = os.environ if environ is None else environ
     domain = domain_id(env)
     if env.get(PEERS_ENV):
-        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]), domain)
+        interface = None
+        if env.get(INTERFACE_ENV, '').strip():
+            found = parse_peers(env[INTERFACE_ENV], INTERFACE_ENV)
+            if len(found) != 1:
+                raise ConfigError(f'{INTERFACE_ENV} must name one address; got '
+                                  f'{env[INTERFACE_ENV]!r}')
+            interface = found[0]
+        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]), domain, interface)
     else:
         mode, xml = 'loopback', loopback_xml(domain)
     user = env.get(URI_ENV)

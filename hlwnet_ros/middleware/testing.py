@@ -30,4 +30,5 @@ def isolate(monkeypatch, test_name: str) -> int:
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.delenv('CYCLONEDDS_URI', raising=False)
     monkeypatch.delenv('HLWNET_DDS_PEERS', raising=False)
+    monkeypatch.delenv('HLWNET_DDS_INTERFACE', raising=False)
     return domain

@@ -6,8 +6,9 @@ under MS-ATCNN), so its channel state does not wake the agent: each arriving sta
 cost the process a wake-up, 100 a second, for nothing (on a 2-core host those wake-ups
 are what makes the simulator late). The agent sleeps on a wall timer until shortly
 before its next due step (step ``s`` begins at ``t0 + s P``, ``P = step_s / rtf``, with
-``t0`` estimated from the states of steps >= 1 it has seen), then listens to its channel state again; on
-the first state of a step at or after the due one it decides (for both schedules: a late step still decides), publishes its
+``t0`` estimated from the states of steps >= 1 it has seen), then listens to its channel
+state again; on the first state of a step at or after the due one it decides (for both
+schedules: a late step still decides), publishes its
 ``UeFeedback`` with the effect step ``n`` (no modelled lag: the real one is the time the
 messages take) and signals the handover at once. Handovers run asynchronously; while one
 is in flight only the newest target waits. A controller-run agent applies each new
