@@ -86,6 +86,9 @@ class AccessPoint(GraphNodeMixin, Node):
         self._rt_begun = False
         """Realtime: the simulator has announced a step (nothing is published before)."""
         self.rt_event_driven = params.realtime and not self.pf
+        if params.realtime:  # on the handover path: admissions and releases wait for it
+            from hlwnet_ros.nodes.priority import AP_NICE, set_nice
+            set_nice(AP_NICE)
         if self.rt_event_driven:
             # realtime with equal shares: the state only changes with admissions, releases
             # and commits, so it goes out then (and as a heartbeat); the per-step

@@ -10,6 +10,8 @@ import os
 
 SIMULATOR_NICE = -10
 """Nice value room_sim asks for in realtime (raising a priority needs the privilege)."""
+AP_NICE = -5
+"""Nice value of an access point in realtime (it serves the handover legs)."""
 RECORDER_NICE = 10
 """Nice value of the recorder in realtime (lowering a priority needs none)."""
 
