@@ -1,0 +1,60 @@
+"""ServiceCalls: lazily made clients, readiness before the run, calls that give up."""
+
+import pytest
+
+from hlwnet_ros.middleware import backend
+from hlwnet_ros.middleware.testing import available_backends, isolate
+from hlwnet_ros.nodes.calls import ServiceCalls
+
+INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
+
+
+@pytest.fixture(params=available_backends())
+def mw(request, monkeypatch):
+    """The backend module, on this test's own domain; shut down afterwards."""
+    isolate(monkeypatch, request.node.name)
+    monkeypatch.setenv(backend.ENV, request.param)
+    module = backend.load(request.param)
+    yield module
+    module.shutdown()
+
+
+def _serve(node, srv, name, interval_s):
+    def answer(request, response):
+        response.ue_id, response.valid, response.interval_s = request.ue_id, True, interval_s
+        return response
+    return node.create_service(srv, name, answer)
+
+
+def test_all_ready_waits_for_every_client_made_so_far(mw):
+    """Two clients, one server: not ready; the second server comes: ready, and calls work."""
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    calls = ServiceCalls(ue, timeout_s=5.0)
+    assert calls.all_ready()  # no clients yet
+    calls.client(srv, '/ap_0/get_update_interval')
+    calls.client(srv, '/ap_1/get_update_interval')
+    _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
+    ue.wait_for(lambda: calls.all_ready(), 2.0)
+    assert not calls.all_ready()  # /ap_1 has no server
+    _serve(ap, srv, '/ap_1/get_update_interval', 1.5)
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
+    answers = []
+    calls.call(srv, '/ap_1/get_update_interval', srv.Request(ue_id=3), answers.append)
+    assert ue.wait_for(lambda: answers, 5.0)
+    assert answers[0].ue_id == 3 and answers[0].interval_s == 1.5
+
+
+def test_all_ready_counts_the_extra_readers_a_bag_needs(mw):
+    """With request_readers=2 (server + recorder tap), one matched reader is not enough."""
+    if mw.__name__.endswith('rclpy_backend'):
+        pytest.skip('rclpy gives no access to the request writer (ServiceCalls does not wait)')
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    calls = ServiceCalls(ue, timeout_s=5.0, request_readers=2)
+    client = calls.client(srv, '/ap_0/get_update_interval')
+    _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
+    assert ue.wait_for(client.service_is_ready, 10.0)
+    assert not calls.all_ready()  # the tap (a second request reader) is missing
