@@ -36,3 +36,20 @@ def domain(monkeypatch, request):
     """A DDS domain of this test's own, with loopback discovery (the graph tests)."""
     from hlwnet_ros.middleware.testing import isolate
     return isolate(monkeypatch, request.node.name)
+
+
+def _backends():
+    from hlwnet_ros.middleware.testing import available_backends
+    return available_backends()
+
+
+@pytest.fixture(params=_backends())
+def mw(request, monkeypatch):
+    """The middleware backend module (each available one), on this test's own domain."""
+    from hlwnet_ros.middleware import backend
+    from hlwnet_ros.middleware.testing import isolate
+    isolate(monkeypatch, request.node.name)
+    monkeypatch.setenv(backend.ENV, request.param)
+    module = backend.load(request.param)
+    yield module
+    module.shutdown()

@@ -11,19 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from hlwnet_ros.middleware import backend, qos
-from hlwnet_ros.middleware.testing import available_backends, isolate
+from hlwnet_ros.middleware import qos
+from hlwnet_ros.middleware.testing import isolate
 from hlwnet_ros.middleware.validation import check_message, message_validator
-
-
-@pytest.fixture(params=available_backends())
-def mw(request, monkeypatch):
-    """The backend module, on this test's own domain; shut down afterwards."""
-    isolate(monkeypatch, request.node.name)
-    monkeypatch.setenv(backend.ENV, request.param)
-    module = backend.load(request.param)
-    yield module
-    module.shutdown()
 
 
 @pytest.fixture

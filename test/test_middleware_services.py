@@ -6,21 +6,8 @@ import textwrap
 
 import pytest
 
-from hlwnet_ros.middleware import backend
-from hlwnet_ros.middleware.testing import available_backends, isolate
-
 ADMIT = 'hlwnet_msgs/srv/AdmitHandover'
 INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
-
-
-@pytest.fixture(params=available_backends())
-def mw(request, monkeypatch):
-    """The backend module, on this test's own domain; shut down afterwards."""
-    isolate(monkeypatch, request.node.name)
-    monkeypatch.setenv(backend.ENV, request.param)
-    module = backend.load(request.param)
-    yield module
-    module.shutdown()
 
 
 def admit_server(node, srv, full_after=None):

@@ -1,22 +1,10 @@
-"""ServiceCalls: lazily made clients, readiness before the run, calls that give up."""
+"""ServiceCalls: whether the clients made so far are matched (what a realtime agent waits for)."""
 
 import pytest
 
-from hlwnet_ros.middleware import backend
-from hlwnet_ros.middleware.testing import available_backends, isolate
 from hlwnet_ros.nodes.calls import ServiceCalls
 
 INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
-
-
-@pytest.fixture(params=available_backends())
-def mw(request, monkeypatch):
-    """The backend module, on this test's own domain; shut down afterwards."""
-    isolate(monkeypatch, request.node.name)
-    monkeypatch.setenv(backend.ENV, request.param)
-    module = backend.load(request.param)
-    yield module
-    module.shutdown()
 
 
 def _serve(node, srv, name, interval_s):

@@ -101,3 +101,26 @@ def test_msnn_criterion_flag_reaches_the_policy_options():
     with pytest.raises(ConfigError, match='msnn'):
         run_cmd.build_config(_args('--msnn-criterion', 'ji2024', '--option',
                                    'msnn_criterion=paper'))
+
+
+def test_a_composed_process_keeps_the_highest_priority_its_nodes_ask_for(monkeypatch):
+    """room_sim's -10, then an AP's -5: the process stays at -10 (every thread set)."""
+    from hlwnet_ros.nodes import priority
+    calls = []
+    monkeypatch.setattr(priority, '_asked', [])
+    monkeypatch.setattr(priority.os, 'setpriority', lambda which, who, v: calls.append(v))
+    assert priority.set_nice(priority.SIMULATOR_NICE) is None
+    assert priority.set_nice(priority.AP_NICE) is None
+    threads = len(priority.os.listdir('/proc/self/task'))
+    assert calls == [priority.SIMULATOR_NICE] * threads  # the AP's value was not applied
+
+
+def test_a_refused_priority_is_reported_not_raised(monkeypatch):
+    """Without the privilege the error text comes back (room_sim logs it and goes on)."""
+    from hlwnet_ros.nodes import priority
+
+    def refuse(which, who, value):
+        raise PermissionError('Permission denied')
+    monkeypatch.setattr(priority, '_asked', [])
+    monkeypatch.setattr(priority.os, 'setpriority', refuse)
+    assert 'Permission denied' in priority.set_nice(priority.SIMULATOR_NICE)

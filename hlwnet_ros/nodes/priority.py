@@ -16,12 +16,21 @@ RECORDER_NICE = 10
 """Nice value of the recorder in realtime (lowering a priority needs none)."""
 
 
+_asked = []
+"""Nice values the nodes of this process asked for (a composed process keeps the highest
+priority any of its nodes needs: room_sim's, not an AP's)."""
+
+
 def set_nice(value: int):
     """Set the nice value of every thread of this process; the error text, or ``None``.
 
     On Linux a nice value belongs to a thread, and DDS's receive threads (which deliver
-    what the node waits for) exist by the time a node is made, so each is set.
+    what the node waits for) exist by the time a node is made, so each is set. A value
+    above (a lower priority than) one already asked for in this process is not applied.
     """
+    if _asked and value >= min(_asked):
+        return None
+    _asked.append(value)
     try:
         tasks = [int(t) for t in os.listdir('/proc/self/task')]
     except OSError:
