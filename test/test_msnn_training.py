@@ -188,3 +188,48 @@ def test_dataset_flags_are_validated():
         msnn_dataset.MsnnDatasetConfig(scenario=SC, criterion='magic').validate()
     with pytest.raises(ConfigError, match='--ues'):
         msnn_dataset.MsnnDatasetConfig(scenario=SC, n_ues=1).validate()
+
+
+def _rate_decider(sinr_db, rates):
+    """Odd UEs on WiFi; even UEs on WiFi only when they need under 40 Mbps."""
+    hosts = np.argmax(sinr_db[:, :SC.n_lifi], axis=1)
+    hosts[1::2] = SC.wifi_index
+    even = np.arange(len(rates)) % 2 == 0
+    hosts[even & (np.asarray(rates) < 40.0)] = SC.wifi_index
+    return hosts
+
+
+def test_a_target_rate_is_the_labelled_ues_own_requirement(tmp_path):
+    """--target-rate 50 (the authors' final set): each UE is labelled as if it needed 50 Mbps.
+
+    The host decision at t0 is taken per target with its requirement replaced, so an even UE
+    that drew under 40 Mbps (WiFi by this decider) is labelled on its LiFi AP instead; the
+    same trace (same seed) without a target rate keeps it on WiFi.
+    """
+    from hlwnet_ros.learning.msnn_traces import TraceContext, label_trace
+    common = dict(scenario=SC, criterion='ji2024', per_type=6, seed=4, n_ues=12,
+                  trace_s=1.0, t0_spacing_s=0.5)
+    drawn = msnn_dataset.MsnnDatasetConfig(**common)
+    fixed = msnn_dataset.MsnnDatasetConfig(**common, target_rate_mbps=50.0)
+    a = label_trace(drawn, 0, TraceContext(drawn, _rate_decider))
+    b = label_trace(fixed, 0, TraceContext(fixed, _rate_decider))
+    np.testing.assert_array_equal(a['ue'], b['ue'])  # the same rows: (t0, UE)
+    low_even = (a["ue"] % 2 == 0) & (a["rate_mbps"] < 40.0)
+    assert low_even.any()  # this seed draws some (checked, so the test can fail)
+    assert np.all(a['ap_type'][low_even] == 4) and not np.any(b['ap_type'][low_even] == 4)
+    assert np.all(b['rate_mbps'] == 50.0) and np.all(b['thr_t0_mbps'] <= 50.0 + 1e-9)
+    high = a["rate_mbps"] >= 40.0  # unaffected UEs: the same host, the same label
+    np.testing.assert_array_equal(a['host'][high], b['host'][high])
+    assert np.all((b['label_s'] >= 0.01) & (b['label_s'] <= 2.0))
+    meta = msnn_dataset.generate(fixed, tmp_path / 'fixed', progress=False,
+                                 decide_all=_rate_decider)
+    assert meta['settings']['target_rate_mbps'] == 50.0
+
+
+def test_a_target_rate_needs_the_ji2024_criterion_and_a_sane_value():
+    with pytest.raises(ConfigError, match='--target-rate is for --criterion ji2024 only'):
+        msnn_dataset.MsnnDatasetConfig(scenario=SC, criterion='paper',
+                                       target_rate_mbps=50.0).validate()
+    with pytest.raises(ConfigError, match='--target-rate'):
+        msnn_dataset.MsnnDatasetConfig(scenario=SC, criterion='ji2024',
+                                       target_rate_mbps=0.0).validate()

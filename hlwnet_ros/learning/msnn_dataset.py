@@ -64,6 +64,10 @@ class MsnnDatasetConfig:
     """``max`` (the paper's max{T}) or ``first`` (before the first violation)."""
     atcnn_path: Optional[str] = None
     """ATCNN model file; None = the shipped model of the scenario."""
+    target_rate_mbps: Optional[float] = None
+    """``ji2024`` only: the labelled UE's rate requirement, Mbps (the others keep the
+    scenario's draw). The authors' final (July 2024) set fixes it at 50 Mbps, with the
+    others ``clip(Gamma(1, 50), 10, 500)`` (MODEL.md section 4); None = the draw."""
     max_traces: int = 5000
     """Give up (ConfigError) if this many traces do not reach ``per_type`` of every type."""
 
@@ -74,6 +78,12 @@ class MsnnDatasetConfig:
         _require(1 <= self.per_type <= 10 ** 6, '--per-type', '[1, 1000000]', self.per_type)
         _require(0 <= self.seed < 2 ** 63, '--seed', '[0, 2**63)', self.seed)
         _require(2 <= self.n_ues <= 100, '--ues', '[2, 100]', self.n_ues)
+        if self.target_rate_mbps is not None:
+            if self.criterion != 'ji2024':
+                raise ConfigError('--target-rate is for --criterion ji2024 only (the paper '
+                                  "criterion's ideal arm re-decides every step)")
+            _require(0.0 < self.target_rate_mbps <= 1000.0, '--target-rate', '(0, 1000] Mbps',
+                     self.target_rate_mbps)
         lo, hi = self.speed_range
         _require(0.0 <= lo < hi <= 50.0, '--speed-min/--speed-max',
                  '0 <= min < max <= 50 m/s', self.speed_range)
@@ -321,6 +331,9 @@ def add_dataset_arguments(parser) -> None:
     parser.add_argument('--rule', choices=('max', 'first'), default='max',
                         help="paper criterion: the largest T meeting the 5 %% bound "
                              "('max', the paper's max{T}) or the T before the first miss")
+    parser.add_argument('--target-rate', type=float, metavar='MBPS',
+                        help="ji2024 criterion: the labelled UE's rate requirement (the "
+                             "authors' final set: 50); default: drawn like the others")
     parser.add_argument('--atcnn-model', metavar='FILE',
                         help='ATCNN model file (default: the shipped one of the scenario)')
     parser.add_argument('--workers', type=int, default=min(2, os.cpu_count() or 1),
@@ -336,7 +349,7 @@ def run_dataset(args) -> int:
         scenario=scenario, criterion=args.criterion, per_type=args.per_type, seed=args.seed,
         n_ues=args.ues, speed_range=(args.speed_min, args.speed_max), trace_s=args.trace_s,
         t0_spacing_s=args.t0_spacing, degradation=args.degradation, paper_rule=args.rule,
-        atcnn_path=args.atcnn_model)
+        atcnn_path=args.atcnn_model, target_rate_mbps=args.target_rate)
     if args.workers < 1:
         raise ConfigError(f'--workers = {args.workers} must be >= 1')
     meta = generate(cfg, args.out, workers=args.workers, progress=not args.no_progress)

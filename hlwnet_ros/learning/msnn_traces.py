@@ -84,18 +84,63 @@ def label_trace(cfg, index: int, ctx: TraceContext) -> dict:
         if every_step or is_t0[s]:
             hosts[s] = ctx.decide_all(sinr, rates)
         if is_t0[s]:
-            feats = msnn_features(sinr, mobility.positions, mobility.velocities, hosts[s],
+            per_target = _per_target_hosts(cfg, ctx, sinr, rates)
+            own = hosts[s] if per_target is None else np.diag(per_target).copy()
+            feats = msnn_features(sinr, mobility.positions, mobility.velocities, own,
                                   ctx.ap_xy)
-            rows.append((s, feats))
+            rows.append((s, feats, own, per_target))
         mobility.step()
     out = {name: [] for name in COLUMNS}
-    for s, feats in rows:
-        labels, thr0 = _window_labels(cfg, capacity[s:s + n_grid + 1], rates,
-                                      hosts[s:s + n_grid], hosts[s])
-        load = np.bincount(hosts[s], minlength=sc.n_aps)[hosts[s]]
-        _append(out, feats, ctx.ap_types[hosts[s]], hosts[s], labels, index,
-                s * sc.step_s, rates, thr0, load)
+    for s, feats, own, per_target in rows:
+        if per_target is None:
+            labels, thr0 = _window_labels(cfg, capacity[s:s + n_grid + 1], rates,
+                                          hosts[s:s + n_grid], hosts[s])
+            load = np.bincount(hosts[s], minlength=sc.n_aps)[hosts[s]]
+            own_rates = rates
+        else:
+            labels, thr0, load = _target_rate_labels(cfg, capacity[s:s + n_grid + 1], rates,
+                                                     per_target)
+            own_rates = np.full(len(rates), cfg.target_rate_mbps)
+        _append(out, feats, ctx.ap_types[own], own, labels, index, s * sc.step_s, own_rates,
+                thr0, load)
     return {name: np.concatenate(values) for name, values in out.items()}
+
+
+def _per_target_hosts(cfg, ctx, sinr, rates):
+    """With a target rate: (N, N) hosts of every UE when UE j (row j) requires it; else None.
+
+    The authors' final label set fixes the labelled UE's requirement (50 Mbps) while the
+    others keep theirs; every UE here is labelled in turn, so the association at t0 is
+    decided once per target, with that UE's requirement replaced.
+    """
+    if cfg.target_rate_mbps is None:
+        return None
+    out = np.empty((len(rates), len(rates)), dtype=np.int64)
+    for j in range(len(rates)):
+        own = rates.copy()
+        own[j] = cfg.target_rate_mbps
+        out[j] = ctx.decide_all(sinr, own)
+    return out
+
+
+def _target_rate_labels(cfg, capacity, rates, per_target):
+    """ji2024 labels, throughput at t0 and host load of each UE as the target in turn."""
+    sc = cfg.scenario
+    n = len(rates)
+    labels, thr0, load = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
+
+    def throughput(assoc, cap, r):
+        return ue_throughput(assoc, cap, r, sc)
+
+    for j in range(n):
+        own = rates.copy()
+        own[j] = cfg.target_rate_mbps
+        held = msnn_labels.held_throughput(capacity, own, per_target[j], throughput)[j:j + 1]
+        labels[j] = msnn_labels.ji2024_labels(held, degradation=cfg.degradation,
+                                              step_s=sc.step_s)[0]
+        thr0[j] = held[0, 0]
+        load[j] = int(np.sum(per_target[j] == per_target[j, j]))
+    return labels, thr0, load
 
 
 def _window_labels(cfg, capacity, rates, ideal_hosts, hosts0):
