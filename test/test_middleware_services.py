@@ -88,6 +88,34 @@ def test_an_idle_client_does_not_wake_the_loop_for_the_others_replies(mw, monkey
     assert b.pending_count == 0 and a.pending_count == 0
 
 
+def test_a_server_learns_its_clients_off_the_reply_path(mw, monkeypatch):
+    """Once the loop has refreshed the server's clients, replying looks nothing up.
+
+    A discovery-data lookup costs 0.2-0.6 ms a peer; at a reply it would sit inside the
+    handover legs being timed, so it is done by the loop beforehand.
+    """
+    if mw.__name__.endswith('rclpy_backend'):
+        pytest.skip('the Cyclone backend\'s own service')
+    srv = mw.get_service_type(ADMIT)
+    ap = mw.Node('ap_3', argv=[])
+    service = admit_server(ap, srv)
+    ues = [mw.Node(f'ue_{k}', argv=[]) for k in range(3)]
+    clients = [u.create_client(srv, '/ap_3/admit_handover') for u in ues]
+    assert all(c.wait_for_service(5.0) for c in clients)
+    assert ap.wait_for(lambda: (service.refresh_clients() or True) and
+                       len(service._ready_clients) == 3 and len(service._client_of) == 3, 5.0)
+
+    def no_lookups(*args):
+        raise AssertionError(f'a discovery lookup on the reply path: {args}')
+    monkeypatch.setattr(service._io.reader, 'get_matched_publication_data', no_lookups)
+    monkeypatch.setattr(service._io.writer, 'get_matched_subscription_data', no_lookups)
+    futures = [c.call_async(srv.Request(handover_id=k, ue_id=k, from_ap=-1, to_ap=3))
+               for k, c in enumerate(clients)]
+    assert ap.wait_for(lambda: all(f.done() for f in futures), 5.0)
+    assert [f.result().handover_id for f in futures] == [0, 1, 2]
+    assert service.errors == 0
+
+
 def test_failing_server_callback_sends_no_reply_and_keeps_serving(mw):
     """An exception in the server callback is logged; the next call is answered."""
     srv = mw.get_service_type(INTERVAL)

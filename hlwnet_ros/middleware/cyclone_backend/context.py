@@ -25,6 +25,8 @@ SIGNAL_POLL_NS = 100_000_000
 """Longest single wait (0.1 s), so Ctrl-C and SIGTERM are handled promptly."""
 RETRY_POLL_NS = 5_000_000
 """Wait while replies are held back for a client that is not matched yet (5 ms)."""
+SERVICE_REFRESH_S = 0.25
+"""How often the loop lets services learn newly matched clients (cheap when none are)."""
 
 
 class Context:
@@ -57,6 +59,8 @@ class Context:
         self.nodes = []
         self.timers = []
         self._retry = []
+        self._services = []
+        self._services_refreshed = 0.0
         self.time_source = None
         self._clock_sub = None
         self.graph = None
@@ -86,6 +90,10 @@ class Context:
         """Forget a handler added with :meth:`add_handler`."""
         self.waitset.detach(key)
         self._handlers.pop(key, None)
+
+    def add_service(self, service) -> None:
+        """Let the loop refresh ``service``'s view of its clients now and then."""
+        self._services.append(service)
 
     def add_retry(self, retry) -> None:
         """Call ``retry()`` every loop iteration until it returns False (held-back replies)."""
@@ -156,9 +164,18 @@ class Context:
             worked = self._run_timers() or worked
             if self._retry:
                 self._retry = [r for r in self._retry if r()]
+            self._refresh_services()
             if worked or not self.ok or (deadline is not None and
                                          time.monotonic_ns() >= deadline):
                 return worked
+
+    def _refresh_services(self) -> None:
+        """Every :data:`SERVICE_REFRESH_S`, when the loop runs anyway (no wake-up of its own)."""
+        now = time.monotonic()
+        if self._services and now - self._services_refreshed >= SERVICE_REFRESH_S:
+            self._services_refreshed = now
+            for service in self._services:
+                service.refresh_clients()
 
     def _wait_budget(self, deadline):
         budget = SIGNAL_POLL_NS

@@ -55,18 +55,29 @@ def _user_data_value(endpoint, key):
     return None
 
 
-def _matched_subscriptions(writer) -> list:
-    """Instance handles of a writer's matched readers.
+def _matched(get) -> list:
+    """Instance handles of an endpoint's matched peers (``get`` is the bound getter).
 
     cyclonedds-python 11 sizes its buffer with one call and fills it with a second; a
-    reader that matches in between makes it raise IndexError, so retry.
+    peer that matches in between makes it raise IndexError, so retry.
     """
     for _ in range(10):
         try:
-            return writer.get_matched_subscriptions()
+            return get()
         except IndexError:
             continue
     return []
+
+
+def _u64(handle: int) -> int:
+    """An instance handle as unsigned: the matched-endpoint lists give it signed, sample
+    infos unsigned."""
+    return handle & 0xFFFF_FFFF_FFFF_FFFF
+
+
+def _matched_subscriptions(writer) -> list:
+    """Instance handles of a writer's matched readers."""
+    return _matched(writer.get_matched_subscriptions)
 
 
 class _Endpoints:
@@ -109,8 +120,11 @@ class Service:
         self._auto_seq = _has_seq(srv_type.Response)
         self._client_of = {}
         self._ready_clients = set()
+        self._reply_readers_seen = set()
+        self._match_counts = None
         self._held = []
         self._key = ctx.add_handler(self._io.condition, self._on_requests)
+        ctx.add_service(self)
 
     @property
     def gids(self):
@@ -151,18 +165,43 @@ class Service:
             self._ctx.add_retry(self._send_held)
 
     def _client_ready(self, publication) -> bool:
+        publication = _u64(publication)
         if publication not in self._client_of:
             endpoint = self._io.reader.get_matched_publication_data(publication)
             self._client_of[publication] = _user_data_value(endpoint, 'clientid')
         client = self._client_of[publication]
         if client is None or client in self._ready_clients:
             return True  # a client without clientid: assume all is well (as rmw does)
-        for handle in _matched_subscriptions(self._io.writer):
-            endpoint = self._io.writer.get_matched_subscription_data(handle)
-            found = _user_data_value(endpoint, 'clientid')
-            if found is not None:
-                self._ready_clients.add(found)
+        self._learn_reply_readers()
         return client in self._ready_clients
+
+    def _learn_reply_readers(self) -> None:
+        for handle in _matched_subscriptions(self._io.writer):
+            if handle in self._reply_readers_seen:
+                continue
+            found = _user_data_value(self._io.writer.get_matched_subscription_data(handle),
+                                     'clientid')
+            if found is not None:
+                self._reply_readers_seen.add(handle)
+                self._ready_clients.add(found)
+
+    def refresh_clients(self) -> None:
+        """Learn the clients matched since the last look, off the reply path.
+
+        Looking a client up in the discovery data takes 0.2-0.6 ms a peer; done at a reply,
+        it lands in the handover legs being timed. Run by the loop now and then
+        (:meth:`~.context.Context.spin_once`); cheap while nothing new has matched.
+        """
+        counts = (self._io.reader.get_subscription_matched_status().total_count,
+                  self._io.writer.get_publication_matched_status().total_count)
+        if counts == self._match_counts:
+            return
+        self._match_counts = counts
+        for handle in _matched(self._io.reader.get_matched_publications):
+            if _u64(handle) not in self._client_of:
+                endpoint = self._io.reader.get_matched_publication_data(handle)
+                self._client_of[_u64(handle)] = _user_data_value(endpoint, 'clientid')
+        self._learn_reply_readers()
 
     def _send_held(self) -> bool:
         keep = []
