@@ -70,8 +70,7 @@ def _matched(get) -> list:
 
 
 def _u64(handle: int) -> int:
-    """An instance handle as unsigned: the matched-endpoint lists give it signed, sample
-    infos unsigned."""
+    """An instance handle as unsigned (matched-endpoint lists give it signed, infos not)."""
     return handle & 0xFFFF_FFFF_FFFF_FFFF
 
 
