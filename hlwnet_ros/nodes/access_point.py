@@ -259,13 +259,9 @@ class AccessPoint(GraphNodeMixin, Node):
 
     def _rt_wake_at(self, delay_s: float) -> None:
         """Realtime: wake the loop when a delayed admission commits (one-shot wall timer)."""
-        timer = []
-
         def fire():
-            timer[0].cancel()
-            timer[0].destroy()
             self._rt_dirty = True
-        timer.append(self.create_timer(max(delay_s, 1e-6), fire))
+        self.one_shot_timer(delay_s, fire)
 
     def _commit_due(self, step: int) -> None:
         """Attach the joining UEs whose commit has come (step, or wall time in realtime)."""

@@ -11,6 +11,9 @@ from hlwnet_ros.middleware import get_message_type, get_service_type
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import stamp
 
+ONE_SHOT_MIN_S = 1e-6
+"""Shortest one-shot wait: a time already past fires after one pass of the loop."""
+
 
 class GraphNodeMixin:
     """Helpers for nodes that know the run (``self.params``, a :class:`RunParams`)."""
@@ -49,6 +52,27 @@ class GraphNodeMixin:
             self.fail(f'the simulator runs scenario hash {msg.physics_hash} with {msg.n_ues} '
                       f'UEs; this node was started for hash {mine} with {self.params.n_ues} '
                       'UEs: give every node the same parameters')
+
+    def one_shot_timer(self, delay_s: float, callback):
+        """A timer that calls ``callback()`` once, ``delay_s`` from now, and is then gone.
+
+        Returns the timer, for :meth:`cancel_timer` before it fires.
+        """
+        holder = []
+
+        def fire():
+            self.cancel_timer(holder[0])
+            callback()
+        holder.append(self.create_timer(max(delay_s, ONE_SHOT_MIN_S), fire))
+        return holder[0]
+
+    @staticmethod
+    def cancel_timer(timer) -> None:
+        """Stop ``timer`` and drop it from the loop (both backends' timers can do so)."""
+        timer.cancel()
+        destroy = getattr(timer, 'destroy', None)
+        if destroy is not None:
+            destroy()
 
     def fail(self, message: str) -> None:
         """Stop the process at the next tick with ``message`` (exit code 2)."""

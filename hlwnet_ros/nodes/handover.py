@@ -29,7 +29,6 @@ class _Attempt:
     def __init__(self, event, on_moved, on_done):
         self.event, self.on_moved, self.on_done = event, on_moved, on_done
         self.commit_step = None
-        self.timer = None
 
 
 class HandoverSignalling:
@@ -124,7 +123,7 @@ class HandoverSignalling:
             if wait_s <= 0.0:
                 return False
             attempt.commit_step = int(response.commit_step)
-            attempt.timer = self.node.create_timer(wait_s, lambda: self._timer_fired(attempt))
+            self.node.one_shot_timer(wait_s, lambda: self._timer_fired(attempt))
             return True
         if int(response.commit_step) <= attempt.event.step:
             return False
@@ -132,12 +131,6 @@ class HandoverSignalling:
         return True
 
     def _timer_fired(self, attempt) -> None:
-        if attempt.timer is not None:
-            attempt.timer.cancel()
-            destroy = getattr(attempt.timer, 'destroy', None)
-            if destroy is not None:
-                destroy()
-            attempt.timer = None
         if self.current is attempt:
             self._commit_reached(attempt)
 

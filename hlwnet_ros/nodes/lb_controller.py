@@ -30,7 +30,10 @@ from hlwnet_ros.nodes.common import GraphNodeMixin
 from hlwnet_ros.nodes.conversions import decode, raw_step, snapshot_state
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
-from hlwnet_ros.nodes.ue_realtime import HEARTBEAT_STEPS
+
+
+HEARTBEAT_STEPS = 10
+"""Realtime: steps between two ``StepDone`` heartbeats of the controller."""
 
 
 class LbController(GraphNodeMixin, Node):

@@ -49,8 +49,6 @@ from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import ap_view
 from hlwnet_ros.nodes.sim_runner import GraphDecision
 
-MIN_WAIT_S = 1e-6
-"""Shortest timer wait: an overdue deadline is served after one pass of the loop."""
 KEEP_LATE = 50
 """Late steps listed in the report (`first_late_steps`)."""
 
@@ -220,16 +218,11 @@ class RealtimeSimMixin:
         return n
 
     def _rt_schedule_deadline(self, n: int) -> None:
-        wait = self.pacer.deadline(n) - time.monotonic()
-        timer = []
-        timer.append(self.create_timer(max(wait, MIN_WAIT_S), lambda: self._rt_due(timer[0])))
+        # an overdue deadline is served after one pass of the loop
+        self.one_shot_timer(self.pacer.deadline(n) - time.monotonic(), self._rt_due)
 
-    def _rt_due(self, timer) -> None:
+    def _rt_due(self) -> None:
         """The deadline of the current step: serve it, begin the next."""
-        timer.cancel()
-        destroy = getattr(timer, 'destroy', None)
-        if destroy is not None:
-            destroy()
         if self.phase != 'running':
             return
         self._rt_serve()

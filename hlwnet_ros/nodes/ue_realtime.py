@@ -33,8 +33,6 @@ from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import raw_step
 
-HEARTBEAT_STEPS = 10
-"""Steps between two ``StepDone`` heartbeats of the realtime controller."""
 HEARTBEAT_S = 0.2
 """Wall seconds between two ``StepDone`` heartbeats of a realtime agent."""
 KEEP_SNAPSHOTS = 4
@@ -263,7 +261,7 @@ class RealtimeAgentMixin:
             return
         self._rt_listen_for = None
         self.set_subscription_waking(self.channel_sub, False)
-        self._rt_timer = self.create_timer(wake_in, self._rt_wake)
+        self._rt_timer = self.one_shot_timer(wake_in, self._rt_wake)
         self._rt_timer_due = self.next_due
 
     def _rt_wake(self) -> None:
@@ -273,7 +271,7 @@ class RealtimeAgentMixin:
         the agent sleeps for those steps instead of listening through them (listening
         would add to the load that keeps the simulator behind).
         """
-        self._rt_cancel_timer()
+        self._rt_timer = None  # it fired (and is gone)
         self.deliver_pending(self.channel_sub)
         if self._rt_busy or self._rt_latest is None:
             return
@@ -281,10 +279,6 @@ class RealtimeAgentMixin:
         self._rt_sleep_or_listen((steps_left - 0.5) * self._rt_period_s)
 
     def _rt_cancel_timer(self) -> None:
-        if self._rt_timer is None:
-            return
-        self._rt_timer.cancel()
-        destroy = getattr(self._rt_timer, 'destroy', None)
-        if destroy is not None:
-            destroy()
-        self._rt_timer = None
+        if self._rt_timer is not None:
+            self.cancel_timer(self._rt_timer)
+            self._rt_timer = None
