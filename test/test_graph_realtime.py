@@ -6,7 +6,9 @@ records a readable bag, and that the agents' decisions took effect (handovers ha
 """
 
 import json
+import os
 import signal
+import threading
 
 import pytest
 
@@ -33,6 +35,25 @@ def assert_realtime_summary(summary, n_steps, rtf=1.0):
     assert graph['complete'] and summary['lost_messages'] == 0
     room = graph['room_sim']  # the clock started once every UE was attached
     assert room['association_wait_s'] >= 0 and room['begin_lag_ms']['p50'] is not None
+    # the pacer's threads went under SCHED_FIFO where this machine allows it
+    assert room['scheduling'] == 'SCHED_FIFO' if fifo_allowed() else \
+        room['scheduling'].startswith('normal (')
+
+
+def fifo_allowed() -> bool:
+    """Whether a thread of this process may be put under SCHED_FIFO (tried on a helper)."""
+    result = []
+
+    def probe():
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+            result.append(True)
+        except OSError:
+            result.append(False)
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return result[0]
 
 
 def test_composed_realtime_run_with_a_backhaul_delay(domain, tmp_path):

@@ -46,3 +46,33 @@ def test_all_ready_counts_the_extra_readers_a_bag_needs(mw):
     _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
     assert ue.wait_for(client.service_is_ready, 10.0)
     assert not calls.all_ready()  # the tap (a second request reader) is missing
+
+
+def test_on_busy_spans_the_calls_in_flight_including_one_sent_from_a_reply(mw):
+    """True when the first call goes out; False only once the reply to the last is handled.
+
+    A handover's release is sent from the admission's reply: the agent stays busy between.
+    """
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
+    _serve(ap, srv, '/ap_1/get_update_interval', 1.5)
+    events, answers = [], []
+    calls = ServiceCalls(ue, timeout_s=5.0, on_busy=events.append)
+    calls.client(srv, '/ap_0/get_update_interval')
+    calls.client(srv, '/ap_1/get_update_interval')
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
+
+    def first(response):
+        answers.append(response.interval_s)
+        assert events == [True]  # still busy while the reply is handled
+        calls.call(srv, '/ap_1/get_update_interval', srv.Request(ue_id=1), last)
+
+    def last(response):
+        answers.append(response.interval_s)
+        assert events == [True]
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=1), first)
+    assert events == [True]
+    assert ue.wait_for(lambda: len(answers) == 2, 5.0)
+    assert answers == [0.5, 1.5] and events == [True, False] and not calls.busy

@@ -1,11 +1,14 @@
 """Realtime pacing and the emulated backhaul delay without a graph: parsing, seeds, deadlines."""
 
 import argparse
+import os
+import threading
 
 import pytest
 
 from hlwnet_ros.cli import run as run_cmd
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.nodes import priority as priority_module
 from hlwnet_ros.nodes.realtime_pacing import RealtimePacer
 from hlwnet_ros.nodes.signalling_delay import (commit_step, handover_delay_s,
                                                parse_signalling_delay)
@@ -124,3 +127,90 @@ def test_a_refused_priority_is_reported_not_raised(monkeypatch):
     monkeypatch.setattr(priority, '_asked', [])
     monkeypatch.setattr(priority.os, 'setpriority', refuse)
     assert 'Permission denied' in priority.set_nice(priority.SIMULATOR_NICE)
+
+
+def _refuse(*args):
+    raise PermissionError('Operation not permitted')
+
+
+def test_call_boost_raises_the_signalling_threads_while_busy_and_restores_them(monkeypatch):
+    """SCHED_FIFO at the call priority for each thread, once; SCHED_OTHER after."""
+    from hlwnet_ros.nodes import priority
+    calls = []
+    monkeypatch.setattr(priority, '_asked', [])
+    monkeypatch.setattr(priority.os, 'sched_setscheduler',
+                        lambda tid, policy, param: calls.append((policy,
+                                                                 param.sched_priority)))
+    boost = priority.CallBoost()
+    n = len(priority.signalling_threads())
+    boost.set(True)
+    boost.set(True)  # already up: nothing more
+    assert calls == [(priority.os.SCHED_FIFO, priority.CALL_FIFO_PRIORITY)] * n
+    boost.set(False)
+    assert calls[n:] == [(priority.os.SCHED_OTHER, 0)] * n and boost.error is None
+
+
+def test_call_boost_leaves_a_composed_process_alone(monkeypatch):
+    """Nodes of this process asked for nice values (room_sim, APs): the boost does nothing."""
+    from hlwnet_ros.nodes import priority
+    monkeypatch.setattr(priority, '_asked', [priority.SIMULATOR_NICE, priority.AP_NICE])
+    monkeypatch.setattr(priority.os, 'sched_setscheduler', _refuse)
+    assert not priority.alone()
+    boost = priority.CallBoost()
+    boost.set(True)
+    assert boost.error is None  # never tried
+
+
+def test_a_refused_boost_is_given_up_not_raised(monkeypatch):
+    """Without the privilege the boost keeps the error and stops trying."""
+    from hlwnet_ros.nodes import priority
+    tries = []
+
+    def refuse(*args):
+        tries.append(args)
+        _refuse()
+    monkeypatch.setattr(priority, '_asked', [])
+    monkeypatch.setattr(priority.os, 'sched_setscheduler', refuse)
+    boost = priority.CallBoost()
+    boost.set(True)
+    assert 'not permitted' in boost.error and len(tries) == 1
+    boost.set(False)
+    boost.set(True)
+    assert len(tries) == 1
+
+
+def test_signalling_threads_are_the_main_thread_and_the_dds_receive_thread(mw):
+    """With a node made, DDS's receive thread exists and is found by its name."""
+    node = mw.Node('probe', argv=[])
+    tids = priority_module.signalling_threads()
+    assert tids[0] == os.getpid()
+    if mw.__name__.endswith('cyclone_backend'):
+        names = [open(f'/proc/self/task/{t}/comm').read().strip() for t in tids[1:]]
+        assert names and all(n.startswith('recv') for n in names), names
+    node.destroy_node()
+
+
+def test_set_fifo_changes_a_threads_policy_and_back():
+    """On a real thread: SCHED_FIFO, then SCHED_OTHER again (skips without the privilege)."""
+    priority = priority_module
+    release, started = threading.Event(), threading.Event()
+    tid = []
+
+    def park():
+        tid.append(threading.get_native_id())
+        started.set()
+        release.wait(10.0)
+    thread = threading.Thread(target=park)
+    thread.start()
+    try:
+        started.wait(5.0)
+        error = priority.set_fifo(tid, priority.AP_FIFO_PRIORITY)
+        if error:
+            pytest.skip(f'SCHED_FIFO not allowed here: {error}')
+        assert os.sched_getscheduler(tid[0]) == os.SCHED_FIFO
+        assert os.sched_getparam(tid[0]).sched_priority == priority.AP_FIFO_PRIORITY
+        assert priority.set_fifo(tid, 0) is None
+        assert os.sched_getscheduler(tid[0]) == os.SCHED_OTHER
+    finally:
+        release.set()
+        thread.join()

@@ -225,7 +225,8 @@ class AccessPoint(GraphNodeMixin, Node):
         if msg.role != msg.ROLE_SIMULATOR:
             return
         if self.params.realtime:  # published in tick: only the newest of a backlog
-            self._rt_begun = True
+            if not self._rt_begun:
+                self._rt_begin()
             if msg.step >= self.next_step:
                 self._told = max(self._told, int(msg.step))
                 self._pending_step = self._told
@@ -247,6 +248,21 @@ class AccessPoint(GraphNodeMixin, Node):
                     self._try_publish()
         elif self.params.realtime and self._pending_step is not None:
             self._try_publish()
+
+    def _rt_begin(self) -> None:
+        """Realtime, at the first step: the signalling threads go first from now on.
+
+        Not earlier: under SCHED_FIFO the receive thread would also go first with the
+        discovery traffic of start-up, which every other process needs the cores for.
+        """
+        self._rt_begun = True
+        from hlwnet_ros.nodes.priority import AP_FIFO_PRIORITY, alone, set_fifo, \
+            signalling_threads
+        if alone():  # not in a composed graph (see nodes/priority.py)
+            error = set_fifo(signalling_threads(), AP_FIFO_PRIORITY)
+            if error:
+                self.get_logger().info(f'realtime: signalling threads at normal priority '
+                                       f'({error})')
 
     def _rt_catch_up(self) -> None:
         """Realtime: read the step announcements that did not wake us (the AP's sim time)."""

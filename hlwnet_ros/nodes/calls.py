@@ -32,10 +32,13 @@ class ServiceCalls:
             call: the server plus the recorder's service tap (2 when a bag is recorded), so
             the bag has every call; waited for at most ``tap_grace_s`` after the server.
         tap_grace_s: seconds to wait for the extra readers (a lost recorder stalls nothing).
+        on_busy: ``on_busy(True)`` when a call goes out with none in flight, ``on_busy(False)``
+            when the last reply is in (or given up) and its ``on_done`` has run; e.g.
+            :meth:`.priority.CallBoost.set`.
     """
 
     def __init__(self, node, timeout_s: float, request_readers: int = 1,
-                 tap_grace_s: float = 2.0):
+                 tap_grace_s: float = 2.0, on_busy=None):
         self.node = node
         self.timeout_s = timeout_s
         self.request_readers = request_readers
@@ -45,6 +48,8 @@ class ServiceCalls:
         self._waiting = []
         self._in_flight = []
         self._seen_ready = set()
+        self._on_busy = on_busy
+        self._was_busy = False
         self.timeouts = 0
         """Calls given up."""
 
@@ -93,9 +98,21 @@ class ServiceCalls:
         return True
 
     def _send(self, call) -> None:
+        if not self._in_flight:
+            self._busy_changed(True)
         call.future = call.client.call_async(call.request)
         self._in_flight.append(call)
         call.future.add_done_callback(lambda f: self._finish(call, f))
+
+    def _busy_changed(self, busy: bool) -> None:
+        if self._on_busy is not None and busy != self._was_busy:
+            self._was_busy = busy
+            self._on_busy(busy)
+
+    def _settle(self) -> None:
+        """After a reply or a give-up (whose ``on_done`` may have sent the next call)."""
+        if not self._in_flight:
+            self._busy_changed(False)
 
     def _finish(self, call, future) -> None:
         if call not in self._in_flight:
@@ -106,6 +123,7 @@ class ServiceCalls:
         except Exception:  # noqa: BLE001 - a failed call reads as no answer
             response = None
         call.on_done(response)
+        self._settle()
 
     def poll(self) -> None:
         """Send calls whose server became ready; give up late ones and orphaned ones."""
@@ -125,6 +143,7 @@ class ServiceCalls:
                 self._in_flight.remove(call)
                 call.client.remove_pending_request(call.future)
                 self._give_up(call)
+                self._settle()
 
     def _give_up(self, call) -> None:
         self.timeouts += 1

@@ -34,7 +34,8 @@ Diagnostics in ``room_sim.json``: ``first_late_steps``, ``late_inputs`` (steps b
 their own deadline), ``begin_lag_ms`` (from a step's scheduled beginning to the
 publication of its inputs), ``ap_state_delay_ms`` (from a step's beginning to the arrival
 of each AP's state of that step: what makes steps late under proportional fairness when
-it exceeds ``P``) and ``association_wait_s``.
+it exceeds ``P``), ``association_wait_s`` and ``scheduling`` (``SCHED_FIFO`` once the
+clock starts, or why not: :mod:`.priority`).
 
 **Liveness.** A UE agent, the controller or an AP from which nothing (heartbeat
 ``StepDone``, feedback, assignment, AP state) has arrived for ``step_timeout_s`` is
@@ -115,6 +116,8 @@ class RealtimeSimMixin:
         """Seconds from each step's scheduled beginning to its inputs' publication."""
         self.association_wait_s = None
         """Wall seconds from step 0's inputs to the clock's start (every UE attached)."""
+        self.scheduling = None
+        """How the pacer's threads were scheduled (``SCHED_FIFO``, or why not)."""
         # with equal shares the APs publish only on change (access_point.RT_HEARTBEAT_S),
         # so a step's work is the simulator's own: it is late when begun past its deadline
         self._aps_event_driven = p.scenario.allocation != 'pf'
@@ -198,10 +201,25 @@ class RealtimeSimMixin:
             self.get_logger().warn(f'realtime: UEs {waiting} not attached after '
                                    f'{self.params.step_timeout_s:g} s; starting the clock')
         self.pacer.start(now - self.pacer.period_s)
+        self._rt_fifo()
         self._wall['first_step'] = self.pacer.t0
         self.association_wait_s = now - self._rt_associating_since
         self.phase = 'running'
         self._rt_schedule_deadline(0)
+
+    def _rt_fifo(self) -> None:
+        """From the first step on, the pacer goes first: its threads under SCHED_FIFO.
+
+        The APs' signalling threads run under SCHED_FIFO (:mod:`.priority`), which no nice
+        value outranks, so the pacer's do too, one level above theirs. In a composed graph
+        these are the threads of every node (the APs and agents then leave them alone).
+        """
+        from hlwnet_ros.nodes.priority import SIMULATOR_FIFO_PRIORITY, set_fifo, \
+            signalling_threads
+        error = set_fifo(signalling_threads(), SIMULATOR_FIFO_PRIORITY)
+        self.scheduling = 'SCHED_FIFO' if error is None else f'normal ({error})'
+        if error:
+            self.get_logger().info(f'realtime: pacer at its nice value ({error})')
 
     def _rt_begin(self) -> None:
         n = self._rt_publish_step()
@@ -289,7 +307,8 @@ class RealtimeSimMixin:
                        late_inputs=self._rt_late_inputs,
                        ap_state_delay_ms=_percentiles_ms(self._rt_ap_delays),
                        begin_lag_ms=_percentiles_ms(self._rt_lags),
-                       association_wait_s=self.association_wait_s)
+                       association_wait_s=self.association_wait_s,
+                       scheduling=self.scheduling)
         return out
 
 

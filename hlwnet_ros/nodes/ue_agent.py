@@ -82,7 +82,12 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         bag = params.expect_recorder and bool(self.declare_parameter(
             'output_dir', '', "the run's folder: the recorder taps the services into a bag "
             "there ('' = no bag)").value)
-        self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag)
+        self.boost = None
+        if params.realtime:  # the reply legs are timed: wait for them at an AP's priority
+            from hlwnet_ros.nodes.priority import CallBoost
+            self.boost = CallBoost()
+        self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag,
+                                  on_busy=self.boost.set if self.boost else None)
         self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue,
                                              realtime=params.realtime)
         self.init_realtime()
