@@ -115,3 +115,17 @@ def test_a_silent_node_in_realtime_is_lost_and_the_run_degraded(domain, tmp_path
     graph = outcome.summary['graph']
     assert graph['nodes_lost'] == ['ue_1'] and graph['room_sim']['lost']['ue_1'] >= 30
     assert graph['steps_recorded'] == 300 and 'ue_1' in outcome.message
+
+
+def test_the_realtime_bench_row_reports_the_pace_and_the_handover_latency(domain):
+    """``hlwnet bench graph``'s realtime row on a tiny graph: its figures are there."""
+    from hlwnet_ros.bench.graph import realtime_row
+    row = realtime_row('graph-realtime', False, {'ues': 4, 'duration_s': 2.0}, quick=True)
+    assert row['exit_code'] == 0, row['message']
+    assert row['processes'] == 4 + 17 + 2 and row['steps'] == 200
+    assert 0 < row['rtf_achieved'] <= 1.01 and 0 <= row['late_step_fraction'] <= 1
+    assert row['scheduling'] == 'SCHED_FIFO' if fifo_allowed() else \
+        row['scheduling'].startswith('normal (')
+    assert set(row['cpu_cores_by_kind']) >= {'room_sim', 'access_point', 'ue_agent'}
+    if row['handovers']:  # 4 UEs at 5 m/s over 2 s nearly always hand over
+        assert 0 < row['handover_e2e_p50_ms'] <= row['handover_e2e_p99_ms']

@@ -13,7 +13,9 @@ Rows (``--quick``: small and short variants of each):
 A realtime row reports ``rtf_achieved``, ``late_step_fraction`` (steps whose work was not
 done by their wall-clock deadline, :mod:`hlwnet_ros.nodes.realtime_pacing`), the handover
 signalling end-to-end latency ``handover_e2e_p50_ms`` / ``_p99_ms`` (wall clock, initial
-associations excluded), the UE steps skipped, and the CPU seconds of the run per node kind.
+associations excluded), the UE steps skipped, the CPU seconds of the run per node kind, and
+``scheduling`` (``SCHED_FIFO`` for the signalling threads, or why not: without the privilege
+the legs are slower, :mod:`hlwnet_ros.nodes.priority`).
 Targets: rtf 1.0 held with <= 1 % late steps; e2e p50 <= 2 ms, p99 <= 10 ms on loopback.
 
 Without trained MSNN models in ``hlwnet_ros/models`` the runs use placeholder MSNNs (fixed
@@ -134,6 +136,7 @@ def realtime_row(name: str, compose: bool, size: dict, quick: bool = False) -> d
         rtf_target=RTF, rtf_achieved=graph.get('rtf_achieved'),
         late_steps=graph.get('late_steps'), late_step_fraction=graph.get('late_step_fraction'),
         ue_steps_skipped=graph.get('ue_steps_skipped'),
+        scheduling=(graph.get('room_sim') or {}).get('scheduling'),
         cpu_cores_by_kind={k: v / wall for k, v in (row['run_cpu_s_by_kind'] or {}).items()},
         target_late_fraction=None if quick else TARGET_LATE_FRACTION,
         target_e2e_p50_ms=TARGET_E2E_P50_MS, target_e2e_p99_ms=TARGET_E2E_P99_MS)
