@@ -145,7 +145,8 @@ def test_call_boost_raises_the_signalling_threads_while_busy_and_restores_them(m
     n = len(priority.signalling_threads())
     boost.set(True)
     boost.set(True)  # already up: nothing more
-    assert calls == [(priority.os.SCHED_FIFO, priority.CALL_FIFO_PRIORITY)] * n
+    fifo = priority.os.SCHED_FIFO | priority.os.SCHED_RESET_ON_FORK
+    assert calls == [(fifo, priority.CALL_FIFO_PRIORITY)] * n
     boost.set(False)
     assert calls[n:] == [(priority.os.SCHED_OTHER, 0)] * n and boost.error is None
 
@@ -207,7 +208,9 @@ def test_set_fifo_changes_a_threads_policy_and_back():
         error = priority.set_fifo(tid, priority.AP_FIFO_PRIORITY)
         if error:
             pytest.skip(f'SCHED_FIFO not allowed here: {error}')
-        assert os.sched_getscheduler(tid[0]) == os.SCHED_FIFO
+        policy = os.sched_getscheduler(tid[0])
+        assert policy & ~os.SCHED_RESET_ON_FORK == os.SCHED_FIFO
+        assert policy & os.SCHED_RESET_ON_FORK  # what it starts runs normally
         assert os.sched_getparam(tid[0]).sched_priority == priority.AP_FIFO_PRIORITY
         assert priority.set_fifo(tid, 0) is None
         assert os.sched_getscheduler(tid[0]) == os.SCHED_OTHER

@@ -66,9 +66,11 @@ def signalling_threads() -> list:
 def set_fifo(tids, priority: int):
     """``SCHED_FIFO`` at ``priority`` for ``tids`` (0: back to ``SCHED_OTHER``); error or None.
 
-    The nice value of a thread is kept: it applies again under ``SCHED_OTHER``.
+    The nice value of a thread is kept: it applies again under ``SCHED_OTHER``. Threads and
+    processes started from a ``SCHED_FIFO`` thread start under ``SCHED_OTHER``
+    (``SCHED_RESET_ON_FORK``): only the threads chosen here go first.
     """
-    policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
+    policy = (os.SCHED_FIFO | os.SCHED_RESET_ON_FORK) if priority else os.SCHED_OTHER
     try:
         for tid in tids:
             os.sched_setscheduler(tid, policy, os.sched_param(priority))
