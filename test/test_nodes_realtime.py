@@ -217,3 +217,33 @@ def test_set_fifo_changes_a_threads_policy_and_back():
     finally:
         release.set()
         thread.join()
+
+
+def test_a_realtime_ap_reads_only_the_newest_step_announcement(domain, monkeypatch):
+    """Five announcements slept through: a realtime AP decodes one (the newest), not five.
+
+    It reads them at an admission or a release, inside the handover legs being timed; a
+    reader with the topic's own keep-all QoS would have all five waiting.
+    """
+    from hlwnet_ros.middleware import cyclone_backend as mw
+    from hlwnet_ros.nodes import topics
+    from hlwnet_ros.nodes.access_point import AccessPoint
+    fifo = []  # pytest's own threads keep their priority
+    monkeypatch.setattr(priority_module, 'set_nice', lambda value: None)
+    monkeypatch.setattr(priority_module, 'set_fifo', lambda tids, prio: fifo.append(prio))
+    try:
+        ap = AccessPoint(['--ros-args', '-p', 'ap_id:=0', '-p', 'mode:=realtime'])
+        sim = mw.Node('room_sim', argv=[])
+        step_done = sim.context.registry.message_class(topics.TYPES[topics.UES_DONE])
+        everything = []
+        sim.create_subscription(step_done, topics.UES_DONE, everything.append,
+                                topics.QOS[topics.UES_DONE])
+        pub = sim.create_publisher(step_done, topics.UES_DONE, topics.QOS[topics.UES_DONE])
+        assert sim.wait_for(lambda: pub.get_subscription_count() == 2, 10.0)
+        for step in range(5):
+            pub.publish(step_done(step=step, role=step_done.ROLE_SIMULATOR))
+        assert sim.wait_for(lambda: len(everything) == 5, 5.0)
+        assert ap.deliver_pending(ap._ues_done_sub) == 1
+        assert ap._told == 4 and fifo == [priority_module.AP_FIFO_PRIORITY]  # run begun
+    finally:
+        mw.shutdown()

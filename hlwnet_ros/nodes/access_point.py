@@ -29,6 +29,7 @@ import numpy as np
 
 from hlwnet_ros.middleware import Node
 from hlwnet_ros.middleware.clock import from_msg, to_msg
+from hlwnet_ros.middleware.qos import RELIABLE
 from hlwnet_ros.network.allocation import pf_shares
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
@@ -77,10 +78,16 @@ class AccessPoint(GraphNodeMixin, Node):
         self.create_service(self.srv_type(topics.INTERVAL_TYPE),
                             topics.interval_service(self.ap_id), self.on_interval)
         from hlwnet_ros.middleware.validation import message_validator
+        self.pf = params.scenario.allocation == 'pf'
+        ues_done_qos = topics.QOS[topics.UES_DONE]
+        if params.realtime and not self.pf:
+            # only the newest announcement counts (see on_ues_done), and it is read at an
+            # admission or a release: a backlog of the steps slept through would be decoded
+            # inside the handover legs being timed (~15 us each, up to 10 of them)
+            ues_done_qos = RELIABLE(1)
         self._ues_done_sub = self.create_subscription(
             topics.TYPES[topics.UES_DONE], topics.UES_DONE, self.on_ues_done,
-            topics.QOS[topics.UES_DONE], validate=message_validator(params.n_ues, params.n_aps))
-        self.pf = params.scenario.allocation == 'pf'
+            ues_done_qos, validate=message_validator(params.n_ues, params.n_aps))
         self._rt_dirty = True
         """Realtime: the state changed (or a heartbeat is due) since it was last published."""
         self._rt_begun = False
