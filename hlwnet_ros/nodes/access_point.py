@@ -79,8 +79,9 @@ class AccessPoint(GraphNodeMixin, Node):
                             topics.interval_service(self.ap_id), self.on_interval)
         from hlwnet_ros.middleware.validation import message_validator
         self.pf = params.scenario.allocation == 'pf'
+        self.rt_event_driven = params.realtime and not self.pf
         ues_done_qos = topics.QOS[topics.UES_DONE]
-        if params.realtime and not self.pf:
+        if self.rt_event_driven:
             # only the newest announcement counts (see on_ues_done), and it is read at an
             # admission or a release: a backlog of the steps slept through would be decoded
             # inside the handover legs being timed (~15 us each, up to 10 of them)
@@ -92,7 +93,6 @@ class AccessPoint(GraphNodeMixin, Node):
         """Realtime: the state changed (or a heartbeat is due) since it was last published."""
         self._rt_begun = False
         """Realtime: the simulator has announced a step (nothing is published before)."""
-        self.rt_event_driven = params.realtime and not self.pf
         if params.realtime:  # on the handover path: admissions and releases wait for it
             from hlwnet_ros.nodes.priority import AP_NICE, set_nice
             set_nice(AP_NICE)

@@ -13,8 +13,9 @@ node's main thread and DDS's receive thread) run under ``SCHED_FIFO``: an AP's f
 first step on, an agent's only while one of its calls is out (:class:`CallBoost`). Measured
 with one server and 20 client processes calling every 0.3 s on this 2-core VM: call round
 trip p50 1.23-1.27 ms -> 0.69-0.71 ms (reply leg 0.77 -> 0.32 ms; a nice value of -5 while
-waiting gave 0.95 ms). All of it is skipped where the OS does not allow it (it is logged)
-and in a process that hosts several nodes (a composed graph keeps room_sim's nice value).
+waiting gave 0.95 ms). All of it is skipped where the OS does not allow it (it is logged).
+A process that hosts several nodes (a composed graph) takes room_sim's priority only: its
+APs and agents leave the shared threads alone (:func:`alone`).
 """
 
 import os
@@ -108,8 +109,8 @@ class CallBoost:
     """An agent's signalling threads under ``SCHED_FIFO`` while one of its calls is out.
 
     See the module docstring: without it, the agent that asked waits for its reply behind
-    the receive threads of every other client. It does nothing in a process where a node
-    asked for a priority (a composed graph) and stops trying once the OS refuses.
+    the receive threads of every other client. It does nothing in a process where several
+    nodes asked for a priority (a composed graph) and stops trying once the OS refuses.
     """
 
     def __init__(self, priority: int = CALL_FIFO_PRIORITY):

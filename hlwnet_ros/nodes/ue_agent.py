@@ -83,7 +83,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
             'output_dir', '', "the run's folder: the recorder taps the services into a bag "
             "there ('' = no bag)").value)
         self.boost = None
-        if params.realtime:  # the reply legs are timed: wait for them at an AP's priority
+        if params.realtime:  # the reply legs are timed: wait for them under SCHED_FIFO
             from hlwnet_ros.nodes.priority import CallBoost
             self.boost = CallBoost()
         self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag,
