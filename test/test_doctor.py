@@ -1,6 +1,7 @@
 """``hlwnet doctor``, backend selection and the discovery configuration it reports."""
 
 import argparse
+from pathlib import Path
 
 import pytest
 
@@ -83,10 +84,14 @@ def test_backend_selection_errors(monkeypatch):
     monkeypatch.setattr(backend, 'rclpy_available', lambda: False)
     with pytest.raises(ConfigError, match='auto, rclpy, cyclonedds'):
         backend.select({backend.ENV: 'zenoh'})
-    with pytest.raises(ConfigError, match='rclpy is not importable'):
+    with pytest.raises(ConfigError, match='rclpy or hlwnet_msgs is not importable'):
         backend.select({backend.ENV: 'rclpy'})
     monkeypatch.setattr(backend, 'rclpy_available', lambda: True)
+    monkeypatch.setattr(backend, 'AUTO_PREFERS_RCLPY', True)
     assert backend.select({}) == ('rclpy', 'HLWNET_MIDDLEWARE=auto and rclpy is importable')
+    monkeypatch.setattr(backend, 'AUTO_PREFERS_RCLPY', False)
+    name, why = backend.select({})
+    assert name == 'cyclonedds' and 'HLWNET_MIDDLEWARE=rclpy uses it' in why
 
 
 def test_discovery_precedence():
@@ -146,3 +151,68 @@ def test_bad_domain_id(text):
     """Out-of-range or non-numeric ROS_DOMAIN_ID is a configuration error."""
     with pytest.raises(ConfigError, match='ROS_DOMAIN_ID'):
         dc.domain_id({'ROS_DOMAIN_ID': text})
+
+
+def test_ros_discovery_vocabulary_maps_onto_cyclone():
+    """ROS_STATIC_PEERS and ROS_AUTOMATIC_DISCOVERY_RANGE mean the same on the fallback."""
+    env = {'ROS_STATIC_PEERS': '10.0.0.2;hostb'}
+    assert dc.apply(env) == 'peers'
+    assert '<Peer address="10.0.0.2"/><Peer address="hostb"/>' in env[dc.URI_ENV]
+    env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'localhost'}
+    assert dc.apply(env) == 'loopback' and env[dc.URI_ENV] == dc.loopback_xml(0)
+    env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_DOMAIN_ID': '7'}
+    assert dc.apply(env) == 'subnet'
+    assert '<AllowMulticast>default' in env[dc.URI_ENV] and '127.0.0.1' not in env[dc.URI_ENV]
+    with pytest.raises(ConfigError, match='needs discovery'):
+        dc.apply({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF'})
+    with pytest.raises(ConfigError, match='ROS_AUTOMATIC_DISCOVERY_RANGE must be one of'):
+        dc.apply({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LAN'})
+
+
+def test_rclpy_discovery_stays_on_this_host(tmp_path):
+    """LOCALHOST by default; above 32 participants the generated loopback profile."""
+    from hlwnet_ros.middleware import ros_env
+    env = {}
+    assert ros_env.apply_discovery(env, participants=24) == 'localhost'
+    assert env == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    env = {}
+    assert ros_env.apply_discovery(env, participants=120, profile_dir=tmp_path) == 'profile'
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT'
+    profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE']).read_text()
+    assert '<address>127.0.0.1</address>' in profile and '<maxInitialPeersRange>150' in profile
+    assert '<useBuiltinTransports>false' in profile
+    # the profile written by one run is recognised as ours by the next: back to LOCALHOST
+    assert ros_env.apply_discovery(env, participants=10) == 'localhost'
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
+    user = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
+    assert ros_env.apply_discovery(user, participants=120) == 'user' and len(user) == 1
+
+
+def test_rclpy_process_environment_skips_the_bootstrap_reexec():
+    """Library path, ament prefix and the wheels' guard are set for a node process."""
+    import sys
+    from hlwnet_ros.middleware import ros_env
+    env = ros_env.process_environment({'LD_LIBRARY_PATH': '/x'})
+    assert env[ros_env.GUARD] == '1'
+    parts = env['LD_LIBRARY_PATH'].split(':')
+    assert parts[-1] == '/x' and str(Path(sys.prefix) / 'lib') in parts
+    assert sys.prefix in env['AMENT_PREFIX_PATH'].split(':')
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+
+
+def test_other_ros_installs_are_named():
+    """A sourced /opt/ros and a foreign RMW_IMPLEMENTATION are reported."""
+    from hlwnet_ros.middleware import ros_env
+    notes = ros_env.other_ros_installs({'PYTHONPATH': '/opt/ros/jazzy/lib/python3.12',
+                                        'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'})
+    assert len(notes) == 2 and 'its rclpy is imported' in notes[0]
+    assert 'ship only rmw_fastrtps_cpp' in notes[1]
+    assert ros_env.other_ros_installs({}) == []
+
+
+def test_a_graph_larger_than_a_domain_is_refused():
+    """121 participants would reach the next domain's ports: a clear error with a way out."""
+    from hlwnet_ros.middleware import ros_env
+    ros_env.check_participants(120)  # 100 UEs + 17 APs + sim + recorder + probe
+    with pytest.raises(ConfigError, match='use --compose'):
+        ros_env.check_participants(121)

@@ -5,7 +5,8 @@ opens a :class:`~.writer.BagRecorder` in the run's output folder, adds a
 :class:`~.sink.BagSink` to the recorder (the topics it follows already: topology,
 throughput, snapshot, feedback, assignments, handover events, step reports, AP states),
 subscribes raw (keep-all) to the rest of the graph's topics (``/clock``, every
-``/ue_<k>/channel_state``, ``/hlwnet/ues_done``, ``/hlwnet/metrics``) and taps the request
+``/ue_<k>/channel_state``, ``/hlwnet/ues_done``; the node writes its own
+``/hlwnet/metrics``) and taps the request
 and reply topics of every AP service (:class:`~.service_tap.ServiceTap`, Cyclone DDS
 backend). The node's ``close`` of its sinks then finalises the bag; put
 ``sink.report`` (counts and lost messages) into ``summary.json``. :func:`taps_unmatched`
@@ -38,8 +39,8 @@ def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) ->
     rec = BagRecorder(path, **recorder_options)
     sink = BagSink(rec, qos_of=qos.get)
     node.add_sink(sink)
-    raw = {t.CLOCK: t.CLOCK_TYPE, t.UES_DONE: t.TYPES[t.UES_DONE],
-           t.METRICS: t.TYPES[t.METRICS]}
+    # /hlwnet/metrics is the recorder's own: it writes each one as it publishes it
+    raw = {t.CLOCK: t.CLOCK_TYPE, t.UES_DONE: t.TYPES[t.UES_DONE]}
     raw.update({t.channel_state(k): t.CHANNEL_STATE_TYPE for k in range(n_ues)})
     for topic, typename in raw.items():
         rec.add_topic(topic, typename, qos.get(topic))

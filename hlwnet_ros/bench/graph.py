@@ -71,8 +71,29 @@ def _msnn_options(scenario, tmp) -> tuple:
         return {'msnn_models': str(placeholder_msnn(tmp, scenario))}, 'placeholder'
 
 
-def run(quick: bool = False, compose: bool = False) -> list:
-    """The lockstep row and the two realtime rows (see the module docstring)."""
+def run(quick: bool = False, compose: bool = False, backends=None) -> list:
+    """The lockstep row and the two realtime rows per backend (see the module docstring).
+
+    Args:
+        quick: the small and short variants of each row.
+        compose: the lockstep row with every node in one process.
+        backends: ``'rclpy'``, ``'cyclonedds'`` or a sequence of them, each run in turn
+            (rows named ``...[rclpy]``); ``None``: the process's own backend, rows unnamed.
+    """
+    from hlwnet_ros.middleware.backend import using
+    if backends is None:
+        return _rows(quick, compose)
+    rows = []
+    for name in [backends] if isinstance(backends, str) else backends:
+        with using(name):
+            for row in _rows(quick, compose):
+                row['name'] += f'[{name}]'
+                row['backend'] = name
+                rows.append(row)
+    return rows
+
+
+def _rows(quick, compose) -> list:
     rows = [lockstep_row(quick, compose)]
     for name, composed, full, small in REALTIME:
         rows.append(realtime_row(name, composed, small if quick else full, quick))

@@ -18,6 +18,10 @@ def add_parser(subparsers):
                    help='one or more of: ' + ', '.join(TARGETS))
     p.add_argument('--json', metavar='OUT', help='write the rows as a JSON list to OUT')
     p.add_argument('--quick', action='store_true', help='fewer repeats (smoke runs)')
+    p.add_argument('--backend', choices=('rclpy', 'cyclonedds', 'both'), default=None,
+                   help='graph: the middleware the graph rows run on (both: one after the '
+                        'other, rows named [rclpy] / [cyclonedds]; default: '
+                        'HLWNET_MIDDLEWARE)')
     p.set_defaults(func=run)
 
 
@@ -35,7 +39,11 @@ def run(args) -> int:
             module = importlib.import_module(TARGETS[target])
         except ModuleNotFoundError as exc:
             raise ConfigError(f'bench target {target!r} is not available: {exc}') from None
-        rows.extend(module.run(quick=args.quick))
+        if target == 'graph' and getattr(args, 'backend', None):
+            chosen = ('cyclonedds', 'rclpy') if args.backend == 'both' else args.backend
+            rows.extend(module.run(quick=args.quick, backends=chosen))
+        else:
+            rows.extend(module.run(quick=args.quick))
     print(f'{"name":<28} {"ues":>5} {"median_us":>12} {"min_us":>12} {"max_us":>12}')
     for r in rows:
         print(f'{r["name"]:<28} {r["ues"]:>5} {r["median_us"]:>12.2f} {r["min_us"]:>12.2f} '

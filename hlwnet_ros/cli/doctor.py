@@ -46,10 +46,16 @@ def run(args) -> int:
     print(f'middleware backend : {name} ({reason})')
     print(f'ROS_DOMAIN_ID      : {domain}'
           + ('' if os.environ.get('ROS_DOMAIN_ID') else ' (unset, default)'))
+    from hlwnet_ros.middleware import ros_env
+    ident = ros_env.middleware_identity(name)
+    print(f'rmw implementation : {ident["rmw"]}')
+    print(f'ROS distro         : {ident["ros_distro"]}')
+    for note in ros_env.other_ros_installs():
+        print(f'note               : {note}')
     if name == 'cyclonedds':
         _print_discovery(discovery_config)
     else:
-        print(f'RMW_IMPLEMENTATION : {os.environ.get("RMW_IMPLEMENTATION", "(ROS default)")}')
+        print(f'discovery          : {ros_env.describe()}')
     if args.no_echo:
         return EXIT_OK
     return _round_trip(args.timeout)
@@ -58,8 +64,9 @@ def run(args) -> int:
 def _print_discovery(discovery_config):
     mode, xml = discovery_config.describe()
     where = {'user': 'CYCLONEDDS_URI set by the user',
-             'peers': f'explicit peers from {discovery_config.PEERS_ENV}',
-             'loopback': 'loopback only (127.0.0.1, no multicast; the default)'}[mode]
+             'peers': 'explicit peers from ROS_STATIC_PEERS or HLWNET_DDS_PEERS',
+             'loopback': 'loopback only (127.0.0.1, no multicast; the default)',
+             'subnet': 'multicast on the default interface (ROS_AUTOMATIC_DISCOVERY_RANGE)'}[mode]
     limit = discovery_config.participant_limit(xml)
     print(f'discovery          : {where}')
     print(f'participant limit  : {limit if limit is not None else "not set (Cyclone default 99)"}'

@@ -103,7 +103,7 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
         if shape.bag:  # the bag's raw readers (bags.graph_recording.record_graph)
             out += [_sub(T.channel_state(k), rec, T.CHANNEL_STATE_TYPE)
                     for k in range(shape.n_ues)]
-            out += [_sub(T.UES_DONE, rec), _sub(T.METRICS, rec)]
+            out += [_sub(T.UES_DONE, rec)]  # /hlwnet/metrics: the recorder writes its own
         return out + ([_sub(T.ASSIGNMENT, rec)] if shape.controlled else []) + clock
     raise ValueError(f'no such node in the graph: {node!r}')
 

@@ -14,6 +14,7 @@ Exit codes: 0 every node ran to the end; 3 the run completed degraded (a node wa
 """
 
 import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +25,7 @@ import yaml
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.graph.compose import NO_RECORDER
 from hlwnet_ros.graph.contract import GraphShape, expectations
-from hlwnet_ros.graph.launcher import NodeProcess, stop_all
+from hlwnet_ros.graph.launcher import SINGLE_THREAD_ENV, NodeProcess, stop_all
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.run_params import params_from_config
 
@@ -134,15 +135,20 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     """Run ``cfg`` (one trial, seed ``cfg.seed``) as a node graph; see the module docstring."""
     out = Path(opts.out_dir)
     log_dir = out / 'logs'
+    import hlwnet_ros.middleware as mw
+    if mw.backend_name() == 'rclpy':  # refused before anything is written
+        from hlwnet_ros.middleware.ros_env import check_participants
+        check_participants(len(plan_processes(cfg, opts, out / 'params.yaml', log_dir)) + 1)
     log_dir.mkdir(parents=True, exist_ok=True)
     for stale in [out / 'summary.json', out / 'room_sim.json', *log_dir.glob('*.log')]:
         stale.unlink(missing_ok=True)
     params_file = out / 'params.yaml'
     write_params(cfg, opts, params_file)
     _warm_map(cfg)
-    import hlwnet_ros.middleware as mw
-    probe = mw.Node(PROBE_NODE, argv=[])
     procs = plan_processes(cfg, opts, params_file, log_dir)
+    if mw.backend_name() == 'rclpy':
+        _ros_environment(procs, out)
+    probe = mw.Node(PROBE_NODE, argv=[])
     if opts.adjust_processes is not None:
         opts.adjust_processes(procs)
     timings = {}
@@ -175,7 +181,32 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     for p in procs:
         p.sample_rss()
     stop_all(procs)
+    if mw.backend_name() == 'rclpy':  # what a killed Fast DDS process left in /dev/shm
+        from hlwnet_ros.middleware.ros_env import clean_stale_shm
+        clean_stale_shm()
     return _outcome(cfg, opts, procs, timings, problem)
+
+
+def _ros_environment(procs, out: Path) -> None:
+    """Give rclpy node processes the venv's ROS environment and the graph's discovery.
+
+    The probe of this process counts as a participant and follows the same discovery
+    settings (set here before its ``rclpy.init``).
+    """
+    from hlwnet_ros.middleware import ros_env
+    env = ros_env.process_environment(participants=len(procs) + 1, profile_dir=out / 'dds')
+    for key in (ros_env.RANGE_ENV, ros_env.PROFILE_ENV):
+        if key in env:
+            os.environ[key] = env[key]
+    for p in procs:
+        p.env.update(env)
+        p.env.update(SINGLE_THREAD_ENV)
+
+
+def _middleware() -> dict:
+    import hlwnet_ros.middleware as mw
+    from hlwnet_ros.middleware.ros_env import middleware_identity
+    return middleware_identity(mw.backend_name())
 
 
 def _early_exits(procs, finishers=()) -> list:
@@ -270,6 +301,7 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
              'nodes_lost': sorted(set(lost) | set(early)), 'nodes': nodes,
              'rss_mb_by_kind': rss_by_kind(procs), 'run_cpu_s_by_kind': cpu_by_kind(procs)}
     graph.update({key: (sim or {}).get(key) for key in MODE_KEYS})
+    graph['middleware'] = _middleware()
     graph['signalling_delay_ms'] = opts.signalling_delay_s * 1e3
     graph['signalling_jitter_ms'] = opts.signalling_jitter_s * 1e3
     if summary is None or problem:
@@ -342,6 +374,9 @@ def format_table(outcome: RunOutcome) -> str:
             lines.append(f"graph         discovery {g['discovery_s']:.1f} s, {g['mode']} "
                          f"{g['lockstep_wall_s']:.1f} s ({g['steps_per_s']:.0f} steps/s); "
                          f"lost: {', '.join(g['nodes_lost']) or 'none'}")
+        if g.get('middleware'):
+            m = g['middleware']
+            lines.append(f"middleware    {m['backend']} (rmw {m['rmw']}; ROS {m['ros_distro']})")
         if g.get('mode') == 'realtime' and g.get('rtf_achieved') is not None:
             lines.append(f"realtime      rtf target {g['rtf_target']:g}, achieved "
                          f"{g['rtf_achieved']:.3f}; late steps {g['late_steps']} "

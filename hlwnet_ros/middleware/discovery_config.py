@@ -7,10 +7,15 @@ the orchestrator's probes need about 125 (ROS2_INTEROP.md section 4.2). Two sett
 necessary for 100+ processes are included: SPDP every 5 s and a 300 s initial locator
 prune delay, so a lost first SPDP datagram does not separate two participants for good.
 
-Precedence: a ``CYCLONEDDS_URI`` the user set is left alone; else ``HLWNET_DDS_PEERS``
-(comma-separated hosts) gives an explicit multi-host configuration, on the interface with
-address ``HLWNET_DDS_INTERFACE`` if that is set; else loopback.
-:func:`apply` must run before the first participant of the process is created.
+Both backends take ROS 2's own discovery vocabulary; here it is mapped onto Cyclone's
+configuration. Precedence: a ``CYCLONEDDS_URI`` the user set is left alone; else peers
+(``ROS_STATIC_PEERS``, ROS's semicolon-separated list, or the older ``HLWNET_DDS_PEERS``,
+comma-separated) give an explicit multi-host configuration, on the interface with address
+``HLWNET_DDS_INTERFACE`` if that is set; else ``ROS_AUTOMATIC_DISCOVERY_RANGE``:
+``LOCALHOST`` (and unset, the default here) is loopback, ``SUBNET`` / ``SYSTEM_DEFAULT``
+let Cyclone discover by multicast on its default interface, ``OFF`` is refused (the graph
+cannot run without discovery). :func:`apply` must run before the first participant of the
+process is created.
 """
 
 import os
@@ -34,6 +39,9 @@ LOOPBACK_FRAGMENT = '62000B'
 """Fragment size on loopback (Cyclone's default is 1344 B, sized for Ethernet)."""
 
 PEERS_ENV = 'HLWNET_DDS_PEERS'
+ROS_PEERS_ENV = 'ROS_STATIC_PEERS'
+RANGE_ENV = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+RANGES = ('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF')
 INTERFACE_ENV = 'HLWNET_DDS_INTERFACE'
 """With :data:`PEERS_ENV`: the address of the network interface DDS uses."""
 URI_ENV = 'CYCLONEDDS_URI'
@@ -91,14 +99,22 @@ def _xml(peers, interface, max_participants, general='', internal=''):
             + '</Domain></CycloneDDS>')
 
 
+def subnet_xml(domain: int = 0) -> str:
+    """Cyclone XML for ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: multicast discovery."""
+    return ('<CycloneDDS><Domain id="any"><General><AllowMulticast>default</AllowMulticast>'
+            '</General><Discovery><ParticipantIndex>auto</ParticipantIndex>'
+            f'<MaxAutoParticipantIndex>{participant_limit_for(domain)}'
+            '</MaxAutoParticipantIndex></Discovery></Domain></CycloneDDS>')
+
+
 def parse_peers(text: str, name: str = PEERS_ENV):
-    """Hosts of ``HLWNET_DDS_PEERS`` (``'10.0.0.2, 10.0.0.3'``)."""
-    peers = [p.strip() for p in text.split(',') if p.strip()]
+    """Hosts of ``HLWNET_DDS_PEERS`` / ``ROS_STATIC_PEERS`` (``'10.0.0.2, 10.0.0.3'``)."""
+    peers = [p.strip() for p in text.replace(';', ',').split(',') if p.strip()]
     for peer in peers:
         if any(c in peer for c in '<>"&\' '):
             raise ConfigError(f'{name}: invalid host {peer!r}')
     if not peers:
-        raise ConfigError(f'{PEERS_ENV} is set but names no host; unset it for loopback')
+        raise ConfigError(f'{name} is set but names no host; unset it for loopback')
     return peers
 
 
@@ -106,7 +122,12 @@ def describe(environ=None):
     """``(mode, xml)`` the process would use: mode ``'user'``, ``'peers'`` or ``'loopback'``."""
     env = os.environ if environ is None else environ
     domain = domain_id(env)
-    if env.get(PEERS_ENV):
+    peers_var = PEERS_ENV if env.get(PEERS_ENV) else ROS_PEERS_ENV
+    scope = env.get(RANGE_ENV, '').strip().upper() or 'LOCALHOST'
+    if scope not in RANGES:
+        raise ConfigError(f'{RANGE_ENV} must be one of {", ".join(RANGES)}; got '
+                          f'{env[RANGE_ENV]!r}')
+    if env.get(peers_var, '').strip():
         interface = None
         if env.get(INTERFACE_ENV, '').strip():
             found = parse_peers(env[INTERFACE_ENV], INTERFACE_ENV)
@@ -114,7 +135,13 @@ def describe(environ=None):
                 raise ConfigError(f'{INTERFACE_ENV} must name one address; got '
                                   f'{env[INTERFACE_ENV]!r}')
             interface = found[0]
-        mode, xml = 'peers', peers_xml(parse_peers(env[PEERS_ENV]), domain, interface)
+        mode, xml = 'peers', peers_xml(parse_peers(env[peers_var], peers_var), domain,
+                                       interface)
+    elif scope == 'OFF':
+        raise ConfigError(f'{RANGE_ENV}=OFF: the graph needs discovery; use LOCALHOST (the '
+                          'default) or name peers in ROS_STATIC_PEERS')
+    elif scope in ('SUBNET', 'SYSTEM_DEFAULT'):
+        mode, xml = 'subnet', subnet_xml(domain)
     else:
         mode, xml = 'loopback', loopback_xml(domain)
     user = env.get(URI_ENV)

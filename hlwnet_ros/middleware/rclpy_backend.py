@@ -9,41 +9,60 @@ nanoseconds, and one single-threaded executor for every node of the process (``-
 Message types are the rosidl ones of a built ``hlwnet_msgs`` (``colcon build``).
 """
 
+import importlib
+import os
 import sys
 import traceback
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import params as P
 from hlwnet_ros.middleware.graph_wait import GraphWaitMixin
 from hlwnet_ros.middleware.param_store import Parameter, validate_value
-from hlwnet_ros.middleware.qos import as_qos
+from hlwnet_ros.middleware.qos import SERVICES, as_qos
 
 NAME = 'rclpy'
 _executor = None
+IDLE_S = 0.25
+"""Longest wait inside the executor. Without rclpy's signal handlers (see :func:`init`) a
+SIGINT or SIGTERM is handled when the wait returns, so no wait is unbounded."""
+_nodes = []
+"""Every middleware node of this process (destroyed by :func:`shutdown`)."""
+_NO_REPLY = object()
+"""What a service callback that raised returns: the reply is not sent."""
+
+
+def _interface(name, kind):
+    """The rosidl class of ``pkg/<kind>/Name`` (``pkg/Name`` accepted).
+
+    rosidl_runtime_py (where ROS keeps ``get_message``) is not among the PyPI wheels; what
+    it does is this import.
+    """
+    parts = name.split('/')
+    if len(parts) == 2:
+        parts = [parts[0], kind, parts[1]]
+    if len(parts) != 3 or parts[1] != kind or not all(parts):
+        raise ConfigError(f'{name!r} is not a {kind} type name (pkg/{kind}/Name)')
+    try:
+        return getattr(importlib.import_module(f'{parts[0]}.{kind}'), parts[2])
+    except (AttributeError, ImportError) as exc:
+        raise ConfigError(f'{kind} type {name!r} is not available to rclpy ({exc}); run '
+                          '`make venv` (it builds msg_schemas/ with colcon) or source '
+                          'install/setup.bash, or use HLWNET_MIDDLEWARE=cyclonedds') from None
 
 
 def get_message_type(name):
     """The rosidl message class of ``pkg/msg/Name`` (``hlwnet_msgs`` must be built)."""
-    from rosidl_runtime_py.utilities import get_message
-    try:
-        return get_message(name if name.count('/') == 2 else name.replace('/', '/msg/', 1))
-    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
-        raise ConfigError(f'message type {name!r} is not available to rclpy ({exc}); build '
-                          'msg_schemas/ with colcon and source install/setup.bash, or use '
-                          'HLWNET_MIDDLEWARE=cyclonedds') from None
+    return _interface(name, 'msg')
 
 
 def get_service_type(name):
     """The rosidl service class of ``pkg/srv/Name``."""
-    from rosidl_runtime_py.utilities import get_service
-    try:
-        return get_service(name if name.count('/') == 2 else name.replace('/', '/srv/', 1))
-    except (AttributeError, ModuleNotFoundError, ValueError) as exc:
-        raise ConfigError(f'service type {name!r} is not available to rclpy ({exc})') from None
+    return _interface(name, 'srv')
 
 
 def to_profile(qos) -> QoSProfile:
@@ -137,6 +156,7 @@ class Node(GraphWaitMixin):
         self._node = rclpy.create_node(node_name, namespace=namespace or None, cli_args=argv,
                                        parameter_overrides=overrides)
         _executor.add_node(self._node)
+        _nodes.append(self)
         time_type = get_message_type('builtin_interfaces/msg/Time')
         self._clock = _Clock(self._node.get_clock(), time_type)
         self._fqn = self._node.get_fully_qualified_name()
@@ -211,27 +231,61 @@ class Node(GraphWaitMixin):
         return 0
 
     def create_service(self, srv_type, srv_name, callback):
-        """Service; the response's ``seq`` is filled per server."""
+        """Service with the graph's service QoS; the response's ``seq`` is filled per server.
+
+        A callback that raises is logged and sends no reply (as on the Cyclone backend);
+        rclpy itself would let the exception end the executor's spin.
+        """
         srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
         counter = [0]
         auto_seq = _has_seq(srv_type.Response)
+        logger = self._node.get_logger()
 
         def serve(request, response):
-            response = callback(request, response)
+            try:
+                response = callback(request, response)
+            except Exception:  # noqa: BLE001 - one bad request must not end the node
+                logger.error(f'service {srv_name} callback raised (no reply sent):\n'
+                             f'{traceback.format_exc()}', throttle_duration_sec=1.0)
+                return _NO_REPLY
             if auto_seq:
                 counter[0] += 1
                 response.seq = counter[0]
             return response
-        return self._node.create_service(srv_type, srv_name, serve)
+        service = self._node.create_service(srv_type, srv_name, serve,
+                                            qos_profile=to_profile(SERVICES))
+        send = service.send_response
+        # the executor sends whatever the callback returned: skip the no-reply marker
+        service.send_response = lambda response, header: (
+            None if response is _NO_REPLY else send(response, header))
+        return service
 
     def create_client(self, srv_type, srv_name):
-        """Client whose requests get ``seq`` filled."""
+        """Client with the graph's service QoS whose requests get ``seq`` filled."""
         srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
-        return _Client(self._node.create_client(srv_type, srv_name), srv_type)
+        return _Client(self._node.create_client(srv_type, srv_name,
+                                                qos_profile=to_profile(SERVICES)), srv_type)
 
     def create_timer(self, timer_period_sec, callback):
-        """Timer on the node's ROS clock."""
-        return self._node.create_timer(timer_period_sec, callback)
+        """Timer on the node's ROS clock; a callback that raises is logged, not fatal."""
+        logger = self._node.get_logger()
+
+        def guarded():
+            try:
+                callback()
+            except Exception:  # noqa: BLE001 - keep the executor alive
+                logger.error(f'timer callback raised:\n{traceback.format_exc()}',
+                             throttle_duration_sec=1.0)
+        timer = self._node.create_timer(timer_period_sec, guarded)
+        node, real_destroy = self._node, timer.destroy
+
+        def destroy():
+            # Timer.destroy() alone leaves the timer in the node's list (and wait set);
+            # Node.destroy_timer() removes it, then calls the real Timer.destroy()
+            timer.destroy = real_destroy
+            node.destroy_timer(timer)
+        timer.destroy = destroy
+        return timer
 
     def count_services(self, srv_name):
         """1 if a server of ``srv_name`` is known to the graph, else 0."""
@@ -247,7 +301,10 @@ class Node(GraphWaitMixin):
 
     def destroy_node(self):
         """Remove from the executor and destroy the rclpy node."""
-        _executor.remove_node(self._node)
+        if self in _nodes:
+            _nodes.remove(self)
+        if _executor is not None:
+            _executor.remove_node(self._node)
         self._node.destroy_node()
 
 
@@ -255,8 +312,15 @@ def init(argv=None, domain_id=None):
     """``rclpy.init`` once per process, and the shared executor."""
     global _executor
     if not rclpy.ok():
-        # Global ROS args (--log-level) come from the first node's command line.
-        rclpy.init(args=['hlwnet'] + list(argv or []), domain_id=domain_id)
+        from hlwnet_ros.middleware.ros_env import apply_discovery
+        apply_discovery(os.environ)
+        # No global ROS arguments: each node's --ros-args go to that node alone (given as
+        # the first node's, its __ns/__node/-p would apply to every later node here).
+        # Python's own SIGINT/SIGTERM behaviour, as on the Cyclone backend: rclpy's handlers
+        # would turn SIGTERM into a context shutdown, also in processes forked later
+        # (a multiprocessing pool's terminate() then waits forever on its workers).
+        rclpy.init(args=['hlwnet'], domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
     if _executor is None:
         _executor = SingleThreadedExecutor()
     return _executor
@@ -268,15 +332,16 @@ def ok():
 
 
 def spin_once(node=None, timeout_sec=None):
-    """Run ready callbacks of every node of the process."""
+    """Run ready callbacks of every node of the process (waiting at most :data:`IDLE_S`)."""
     if _executor is not None:
-        _executor.spin_once(timeout_sec=timeout_sec)
+        _executor.spin_once(timeout_sec=IDLE_S if timeout_sec is None
+                            else min(timeout_sec, IDLE_S))
 
 
 def spin(node=None):
-    """Spin every node of the process until shutdown."""
-    if _executor is not None:
-        _executor.spin()
+    """Spin every node of the process until shutdown (or SIGINT / SIGTERM)."""
+    while _executor is not None and rclpy.ok():
+        _executor.spin_once(timeout_sec=IDLE_S)
 
 
 def spin_until_future_complete(node, future, timeout_sec=None):
@@ -288,6 +353,10 @@ def spin_until_future_complete(node, future, timeout_sec=None):
 def shutdown():
     """Destroy the executor and shut rclpy down."""
     global _executor
+    # Destroy this process's nodes first: a node left alive keeps its context, and with it
+    # the DDS participant, its endpoints and their matches, until garbage collection.
+    for node in list(_nodes):
+        node.destroy_node()
     if _executor is not None:
         _executor.shutdown()
         _executor = None

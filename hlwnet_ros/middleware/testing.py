@@ -31,4 +31,22 @@ def isolate(monkeypatch, test_name: str) -> int:
     monkeypatch.delenv('CYCLONEDDS_URI', raising=False)
     monkeypatch.delenv('HLWNET_DDS_PEERS', raising=False)
     monkeypatch.delenv('HLWNET_DDS_INTERFACE', raising=False)
+    # rclpy / Fast DDS: this host only (ROS's own switch), no user profile
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.delenv('ROS_STATIC_PEERS', raising=False)
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
     return domain
+
+
+def use_backend(monkeypatch, name: str) -> None:
+    """Make ``hlwnet_ros.middleware`` resolve to backend ``name`` in this process.
+
+    The package binds ``Node``, ``spin`` & co. to the backend on first use; forget those
+    bindings so the next lookup follows ``HLWNET_MIDDLEWARE`` (undone after the test).
+    """
+    import hlwnet_ros.middleware as mw
+    from hlwnet_ros.middleware import _BACKEND_NAMES
+    monkeypatch.setenv(backend.ENV, name)
+    for attr in _BACKEND_NAMES:
+        if attr in vars(mw):
+            monkeypatch.delattr(mw, attr)

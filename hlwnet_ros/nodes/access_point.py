@@ -33,7 +33,7 @@ from hlwnet_ros.middleware.qos import RELIABLE
 from hlwnet_ros.network.allocation import pf_shares
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
-from hlwnet_ros.nodes.conversions import decode
+from hlwnet_ros.nodes.conversions import decode, f64_seq, i32_seq
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 from hlwnet_ros.nodes.signalling_delay import commit_step, handover_delay_s
@@ -304,7 +304,7 @@ class AccessPoint(GraphNodeMixin, Node):
         shares = self._shares(step, ues)
         self.state_pub.publish(self._state_type(
             stamp=self.stamp_of(step), step=step, ap_id=self.ap_id, ap_type=self.ap_type,
-            n_attached=len(ues), attached_ues=ues, time_share=shares,
+            n_attached=len(ues), attached_ues=i32_seq(ues), time_share=f64_seq(shares),
             handovers_admitted=self.admitted, handovers_released=self.released))
         self._pending_step = None
         self.next_step = step + 1

@@ -7,6 +7,7 @@ float64 arrays travel bit for bit, so a decision on a received snapshot equals t
 engine's decision on its own state.
 """
 
+import array
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,26 @@ from hlwnet_ros.middleware.validation import check_message
 from hlwnet_ros.policies.base import Observation
 
 NS_PER_S = 1_000_000_000
+
+
+def f64_seq(values) -> array.array:
+    """A ``float64[]`` field value as both backends take it: ``array.array('d')``.
+
+    rosidl's message classes accept only an ``array.array`` of the right type code or a
+    sequence of floats (not a numpy array, nor a 2-D one); the bytes are copied once, so
+    2-D input is flattened row-major and values travel bit for bit.
+    """
+    return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def i32_seq(values) -> array.array:
+    """An ``int32[]`` field value (``array.array('i')``; see :func:`f64_seq`)."""
+    return array.array('i', np.ascontiguousarray(values, dtype=np.int32).tobytes())
+
+
+def u8_seq(values) -> array.array:
+    """A ``uint8[]`` field value (``array.array('B')``; see :func:`f64_seq`)."""
+    return array.array('B', np.ascontiguousarray(values, dtype=np.uint8).tobytes())
 
 
 def step_ns(step: int, step_s: float) -> int:
@@ -47,9 +68,10 @@ def snapshot_msg(msg_type, state, association, time_msg):
     """A ``NetworkSnapshot`` of a world state and the association in effect."""
     n_ues, n_aps = state.sinr_db.shape
     return msg_type(stamp=time_msg, step=state.step, n_ues=n_ues, n_aps=n_aps,
-                    sinr_db=state.sinr_db, capacity_mbps=state.capacity_mbps,
-                    rates_mbps=state.rates_mbps, association=association,
-                    positions_m=state.positions, velocities_mps=state.velocities)
+                    sinr_db=f64_seq(state.sinr_db), capacity_mbps=f64_seq(state.capacity_mbps),
+                    rates_mbps=f64_seq(state.rates_mbps), association=i32_seq(association),
+                    positions_m=f64_seq(state.positions),
+                    velocities_mps=f64_seq(state.velocities))
 
 
 def snapshot_state(msg) -> NetworkState:
@@ -70,7 +92,8 @@ def channel_state_msg(msg_type, state, ue: int, host: int, time_msg):
     x, y = state.positions[ue]
     vx, vy = state.velocities[ue]
     return msg_type(stamp=time_msg, step=state.step, ue_id=ue, n_aps=state.sinr_db.shape[1],
-                    sinr_db=state.sinr_db[ue], capacity_mbps=state.capacity_mbps[ue],
+                    sinr_db=f64_seq(state.sinr_db[ue]),
+                    capacity_mbps=f64_seq(state.capacity_mbps[ue]),
                     rate_mbps=float(state.rates_mbps[ue]), x_m=float(x), y_m=float(y),
                     vx_mps=float(vx), vy_mps=float(vy), host_ap=int(host))
 

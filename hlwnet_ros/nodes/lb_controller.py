@@ -27,7 +27,7 @@ from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import Node
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.common import GraphNodeMixin
-from hlwnet_ros.nodes.conversions import decode, raw_step, snapshot_state
+from hlwnet_ros.nodes.conversions import decode, i32_seq, raw_step, snapshot_state
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 
@@ -134,7 +134,7 @@ class LbController(GraphNodeMixin, Node):
         effect = state.step + lag_steps(self._delay_s(runtime), self.params.step_s)
         self.assign_pub.publish(self._assign_type(
             stamp=self.stamp_of(state.step), step=state.step, n_ues=len(ues),
-            hosts=np.asarray(decision.hosts, dtype=np.int32), policy=self.params.policy,
+            hosts=i32_seq(decision.hosts), policy=self.params.policy,
             decision_runtime_s=runtime, iterations=int(decision.info.get('gt_passes', 0)),
             effect_step=effect))
 

@@ -220,6 +220,8 @@ class MetricsRecorder(GraphNodeMixin, Node):
             self._finish(False, missing, lost)
 
     def _finish(self, complete: bool, missing, lost) -> None:
+        # the final Metrics is in the bag too (it is written before the close)
+        self._publish_metrics(self.live.steps_recorded() - 1, final=True)
         for sink in self.sinks:
             sink.close()
         from hlwnet_ros.engine.trials import summarize
@@ -243,7 +245,6 @@ class MetricsRecorder(GraphNodeMixin, Node):
             with open(path, 'w', encoding='utf-8') as fh:
                 json.dump(self.summary, fh, indent=2)
                 fh.write('\n')
-        self._publish_metrics(live.steps_recorded() - 1, final=True)
         (self.get_logger().info if complete else self.get_logger().error)(
             f'run recorded ({"complete" if complete else "INCOMPLETE: " + "; ".join(missing)})'
             f': throughput {self.summary["throughput_mbps"]:.2f} Mbps')
@@ -252,9 +253,13 @@ class MetricsRecorder(GraphNodeMixin, Node):
 
     def _publish_metrics(self, step: int, final: bool) -> None:
         values = self.live.running_summary()
-        self.metrics_pub.publish(self._metrics_type(
-            stamp=self.stamp_of(max(step, 0)), step=max(step, 0), n_ues=self.params.n_ues,
-            is_final=final, **values))
+        msg = self._metrics_type(stamp=self.stamp_of(max(step, 0)), step=max(step, 0),
+                                 n_ues=self.params.n_ues, is_final=final, **values)
+        self.metrics_pub.publish(msg)  # fills seq
+        # Straight into the bag: a reader of its own topic would get the last ones only
+        # after the bag is closed.
+        for sink in self.sinks:
+            sink.write(topics.METRICS, msg, time.time_ns())
 
 
 main = main_for(MetricsRecorder, 'metrics_recorder')

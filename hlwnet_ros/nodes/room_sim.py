@@ -32,7 +32,8 @@ from hlwnet_ros.middleware import Node
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.barrier import PhaseBarrier
 from hlwnet_ros.nodes.common import GraphNodeMixin
-from hlwnet_ros.nodes.conversions import ap_view, channel_state_msg, snapshot_msg
+from hlwnet_ros.nodes.conversions import (ap_view, channel_state_msg, f64_seq, i32_seq,
+                                          snapshot_msg, u8_seq)
 from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.realtime_pacing import RealtimeSimMixin
@@ -118,8 +119,8 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         sc = self.params.scenario
         self.pubs[topics.TOPOLOGY].publish(self._types[topics.TOPOLOGY](
             stamp=self.stamp_of(0), n_aps=sc.n_aps, n_ues=self.params.n_ues,
-            wifi_index=sc.wifi_index, ap_positions_m=ap_positions(sc),
-            ap_types=ap_types(sc).astype(np.uint8), room_length_m=sc.room_length_m,
+            wifi_index=sc.wifi_index, ap_positions_m=f64_seq(ap_positions(sc)),
+            ap_types=u8_seq(ap_types(sc)), room_length_m=sc.room_length_m,
             room_width_m=sc.room_width_m, room_height_m=sc.room_height_m, step_s=sc.step_s,
             scenario_name=sc.name, physics_hash=sc.physics_hash(),
             scenario_json=json.dumps(sc.to_dict(), sort_keys=True),
@@ -292,8 +293,8 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         self._step_wall_s.append(time.perf_counter() - self._step_started)
         thr = runner.last_throughput
         self.pubs[topics.THROUGHPUT].publish(self._types[topics.THROUGHPUT](
-            stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=thr,
-            association=runner.last_hosts, network_throughput_mbps=float(thr.sum())))
+            stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=f64_seq(thr),
+            association=i32_seq(runner.last_hosts), network_throughput_mbps=float(thr.sum())))
         return n
 
     def _lost_ues(self) -> list:
