@@ -25,6 +25,9 @@ N_COND_LAYERS = 3
 SLOT_CACHE_SIZE = 8
 #: Output rows folded at a time (bounds the float64 temporaries, so agents stay small).
 FOLD_ROWS = 64
+_SNR_MIN = np.float32(SNR_MIN_DB)
+_SNR_SPAN = np.float32(SNR_MAX_DB - SNR_MIN_DB)
+_RATE_SCALE = np.float32(np.log10(RATE_MAX_MBPS))
 _ARRAY_NAMES = [f'{p}{k}_{s}' for k in range(N_COND_LAYERS)
                 for p, s in [('cond', 'weight'), ('cond', 'bias'), ('bn', 'weight'),
                              ('bn', 'bias'), ('bn', 'mean'), ('bn', 'var')]]
@@ -135,12 +138,22 @@ class NumpyAtcnn(AtcnnWeights):
         sinr_db = self.check_snapshot(sinr_db, target)
         n = len(sinr_db)
         folded, divisors = self.slot_weights(n)
-        order = np.r_[target, np.arange(target), np.arange(target + 1, n)]
+        # rows in slot order [target, 0 .. target-1, target+1 .. n-1], cast to float32 on
+        # assignment, then normalised in place (the same float32 operations as a gather)
         x = np.empty((n, self.user_dim), np.float32)
-        x[:, :-1] = (sinr_db[order].astype(np.float32) - np.float32(SNR_MIN_DB)) \
-            / np.float32(SNR_MAX_DB - SNR_MIN_DB)
-        rates = np.asarray(rates_mbps)[order].astype(np.float32)
-        x[:, -1] = np.log10(rates / divisors) / np.float32(np.log10(RATE_MAX_MBPS))
+        snr = x[:, :-1]
+        snr[0] = sinr_db[target]
+        snr[1:target + 1] = sinr_db[:target]
+        snr[target + 1:] = sinr_db[target + 1:]
+        snr -= _SNR_MIN
+        snr /= _SNR_SPAN
+        rates_mbps = np.asarray(rates_mbps)
+        rates = np.empty(n, np.float32)
+        rates[0] = rates_mbps[target]
+        rates[1:target + 1] = rates_mbps[:target]
+        rates[target + 1:] = rates_mbps[target + 1:]
+        rates /= divisors
+        x[:, -1] = np.log10(rates) / _RATE_SCALE
         (_, b1), (w2, b2), (w3, b3) = self.layers
         h1 = x.reshape(-1) @ folded.reshape(n * self.user_dim, -1) + b1
         h2 = np.maximum(np.maximum(h1, 0.0) @ w2 + b2, 0.0)

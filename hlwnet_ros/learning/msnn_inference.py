@@ -11,6 +11,10 @@ on the raw features ``z`` named by ``meta['features']`` (a subset of
 :data:`~hlwnet_ros.learning.msnn_features.FEATURES` for the input ablations). The meta also
 names the ``criterion`` (``paper`` / ``ji2024``) and the ``ap_type`` (1..4, 0 = the mixed
 model). :class:`MsnnSet` bundles the four per-type models of one criterion.
+
+Besides the numba kernels, :meth:`MsnnModel.interval_s` evaluates one sample in plain Python
+floats, in the kernels' order of operations (as the access points' ``nodes.msnn_numpy``): the
+engine's ``ms-atcnn`` uses it, since the first numba call of a process costs about 0.5 s.
 """
 
 import math
@@ -29,6 +33,8 @@ ARRAYS = ('w1', 'b1', 'w2', 'b2', 'w3', 'b3')
 #: AP types with a dedicated model (I..IV); 0 names the mixed model.
 AP_TYPES = (1, 2, 3, 4)
 MIXED_TYPE = 0
+#: Largest argument of ``math.exp`` that does not overflow (float64).
+MAX_EXP_ARG = 709.0
 
 
 def model_name(criterion: str, ap_type: int = MIXED_TYPE, ablation: str = None) -> str:
@@ -74,6 +80,12 @@ class MsnnModel:
         self.max_s = float(meta.get('max_interval_s', 2.0))
         self.ap_type = int(meta.get('ap_type', MIXED_TYPE))
         self.criterion = meta.get('criterion')
+        # plain-float copies for interval_s: per first-layer unit (bias, input weights,
+        # its layer-2 weights)
+        self._units = [(float(b), tuple(w.tolist()), tuple(w2.tolist()))
+                       for b, w, w2 in zip(self.b1, self.w1, self.w2t)]
+        self._b2 = self.b2.tolist()
+        self._w3 = self.w3.tolist()
 
     @classmethod
     def load(cls, path, scenario=None) -> 'MsnnModel':
@@ -95,6 +107,29 @@ class MsnnModel:
         x = np.array(features, dtype=np.float64)
         return _forward_one(x, self.w1, self.b1, self.w2t, self.b2, self.w3, self.b3,
                             self.scale_s, self.min_s, self.max_s)
+
+    def interval_s(self, *features: float) -> float:
+        """:meth:`predict_one` in plain Python floats (no numba call), the same operations.
+
+        About 15 us, against 4 us for the kernel once compiled; but a process that never
+        calls numba does not pay its first-call cost (about 0.5 s).
+        """
+        if len(features) != len(self.features):
+            raise ValueError(f'expected {len(self.features)} features, got {len(features)}')
+        g = list(self._b2)
+        for v, w, w2 in self._units:
+            for wc, xc in zip(w, features):
+                v += wc * xc
+            if v > 0.0:
+                for j, wj in enumerate(w2):
+                    g[j] += wj * v
+        z = self.b3
+        for wj, gj in zip(self._w3, g):
+            if gj > 0.0:
+                z += wj * gj
+        # where exp(-z) overflows, numba's gives inf and the sigmoid 0 (clipped to min_s)
+        denominator = 1.0 + math.exp(-z) if z > -MAX_EXP_ARG else math.inf
+        return min(max(self.scale_s / denominator, self.min_s), self.max_s)
 
 
 class MsnnSet:
@@ -142,6 +177,11 @@ class MsnnSet:
                     speed_mps: float) -> float:
         """Update interval in seconds of one UE whose host is of ``ap_type``."""
         return self._model(ap_type).predict_one(sinr_db, theta_rad, speed_mps)
+
+    def interval_s(self, ap_type: int, sinr_db: float, theta_rad: float,
+                   speed_mps: float) -> float:
+        """:meth:`predict_one` in plain Python floats (:meth:`MsnnModel.interval_s`)."""
+        return self._model(ap_type).interval_s(sinr_db, theta_rad, speed_mps)
 
     def _model(self, ap_type) -> MsnnModel:
         model = self._by_type[ap_type] if 0 <= ap_type < len(self._by_type) else None

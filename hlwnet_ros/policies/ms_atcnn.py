@@ -17,6 +17,12 @@ the state of the *last* UE (a stale loop variable ``i`` for ``j``, MODEL.md §8.
 UE's interval comes from its own state (bug fixed), and ATCNN runs only for the UEs that are
 due, not for all of them at every single update.
 
+Both networks run without numba, exactly as the node graph's UE agents and APs run them:
+ATCNN as :class:`~hlwnet_ros.learning.atcnn_numpy.NumpyAtcnn` (one numpy pass per due UE,
+on one BLAS thread) and the MSNN in plain floats (:meth:`MsnnSet.interval_s`). Most steps
+have one or two due UEs, and a process's first numba call costs about 0.5 s, more than all
+the decisions of a 10 s, 50-UE run together (MODEL.md §8.4 speeds; ``hlwnet bench engine``).
+
 Options (``PolicyContext.options``): ``msnn_criterion`` = ``paper`` (default) | ``ji2024``
 (which shipped MSNNs), ``msnn_models`` (folder of ``msnn_*.npz``, default the shipped one),
 ``atcnn_model`` (ATCNN file, default the shipped one of the scenario).
@@ -28,8 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from hlwnet_ros.errors import ConfigError
-from hlwnet_ros.learning.atcnn_inference import AtcnnModel
-from hlwnet_ros.learning.msnn_features import movement_angle_one, msnn_features
+from hlwnet_ros.learning.atcnn_numpy import NumpyAtcnn
+from hlwnet_ros.learning.blas_threads import OneBlasThread
+from hlwnet_ros.learning.msnn_features import movement_angle_one
 from hlwnet_ros.learning.model_files import MODELS_DIR, shipped_model_path
 from hlwnet_ros.learning.msnn_inference import AP_TYPES, MsnnSet, model_name
 from hlwnet_ros.learning.msnn_labels import CRITERIA
@@ -39,8 +46,6 @@ from hlwnet_ros.policies.base import Decision, Observation, Policy, PolicyContex
 #: The authors' runtimes used as decision delays (mytopo): ATCNN 2 ms, MSNN 164 us, seconds.
 JI2024_ATCNN_RUNTIME_S = 0.002
 JI2024_MSNN_RUNTIME_S = 0.000164
-#: From this many due UEs on, one batched ATCNN pass over all UEs beats per-UE passes.
-BATCH_FROM_UES = 8
 
 
 class MsAtcnnPolicy(Policy):
@@ -56,8 +61,8 @@ class MsAtcnnPolicy(Policy):
 
         Args:
             ctx: the policy context (options in the module docstring).
-            atcnn: an object with ``decide_all`` / ``decide_one`` like
-                :class:`AtcnnModel`, instead of loading one (tests, nodes).
+            atcnn: an object with ``decide_one(sinr_db, rates_mbps, target)`` like
+                :class:`NumpyAtcnn`, instead of loading one (tests, nodes).
             msnn: an :class:`MsnnSet` instead of loading the criterion's files.
         """
         super().__init__(ctx)
@@ -74,17 +79,16 @@ class MsAtcnnPolicy(Policy):
         self.ap_types = ap_types(self.scenario)
         self.hosts = np.full(ctx.n_ues, -1, dtype=np.int64)
         """(N,) each UE's host as of its last decision (-1 before its first)."""
+        self._one_blas_thread = OneBlasThread()
 
     def decide(self, obs: Observation, ues: np.ndarray) -> Decision:
         """ATCNN host and MSNN interval for each due UE (Alg. 1, one pass per UE)."""
         ues = np.asarray(ues, dtype=np.int64)
-        if len(ues) == 1:  # the common case: plain floats beat small-array numpy
-            hosts, intervals = self._decide_one(obs, int(ues[0]))
-        else:
-            hosts = self._atcnn_hosts(obs, ues)
-            feats = msnn_features(obs.sinr_db[ues], obs.positions[ues], obs.velocities[ues],
-                                  hosts, self.ap_xy)
-            intervals = self.msnn.predict(self.ap_types[hosts], feats)
+        hosts = np.empty(len(ues), dtype=np.int64)
+        intervals = np.empty(len(ues))
+        with self._one_blas_thread:
+            for i, k in enumerate(ues.tolist()):
+                hosts[i], intervals[i] = self._decide_one(obs, k)
         previous = self.hosts[ues]
         handovers = int(np.count_nonzero((previous >= 0) & (previous != hosts)))
         self.hosts[ues] = hosts
@@ -92,19 +96,15 @@ class MsAtcnnPolicy(Policy):
                         info={'handovers': handovers, 'msnn_criterion': self.criterion})
 
     def _decide_one(self, obs: Observation, k: int) -> tuple:
+        """``(host, interval s)`` of UE ``k``: ATCNN, then the MSNN of the new host's type."""
         host = int(self.atcnn.decide_one(obs.sinr_db, obs.rates_mbps, k))
-        x, y = obs.positions[k]
-        vx, vy = obs.velocities[k]
-        theta = movement_angle_one(x, y, vx, vy, *self.ap_xy[host])
-        interval = self.msnn.predict_one(int(self.ap_types[host]), float(obs.sinr_db[k, host]),
-                                         theta, math.hypot(vx, vy))
-        return np.array([host], dtype=np.int64), np.array([interval])
-
-    def _atcnn_hosts(self, obs: Observation, ues: np.ndarray) -> np.ndarray:
-        if len(ues) >= BATCH_FROM_UES:
-            return self.atcnn.decide_all(obs.sinr_db, obs.rates_mbps)[ues]
-        return np.array([self.atcnn.decide_one(obs.sinr_db, obs.rates_mbps, int(k))
-                         for k in ues], dtype=np.int64)
+        x, y = obs.positions[k].tolist()
+        vx, vy = obs.velocities[k].tolist()
+        ap_x, ap_y = self.ap_xy[host].tolist()
+        theta = movement_angle_one(x, y, vx, vy, ap_x, ap_y)
+        interval = self.msnn.interval_s(int(self.ap_types[host]), float(obs.sinr_db[k, host]),
+                                        theta, math.hypot(vx, vy))
+        return host, interval
 
     def ji2024_runtime_s(self, n_ues: int) -> float:
         """The authors' ATCNN + MSNN runtime per update (2 ms + 164 us), seconds."""
@@ -129,7 +129,7 @@ def _cached(paths, scenario, loader):
 
 def _load_atcnn(path, scenario):
     path = path if path is not None else shipped_model_path('atcnn', scenario.name)
-    return _cached([path], scenario, lambda: AtcnnModel.load(path, scenario))
+    return _cached([path], scenario, lambda: NumpyAtcnn.load(path, scenario))
 
 
 def _load_msnn(criterion, folder, scenario):
