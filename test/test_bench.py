@@ -57,3 +57,14 @@ def test_atcnn_bench_rows_numpy_and_torch(tmp_path):
         assert r['threads'] == 1 and 0.0 < r['min_us'] <= r['median_us'] <= r['max_us']
     batched = next(r for r in rows if r['name'] == 'atcnn-batched')
     assert batched['total_us'] == pytest.approx(batched['median_us'] * 100)
+
+
+def test_engine_ms_atcnn_extra_row_on_a_small_run():
+    """Fresh ``hlwnet simulate`` processes in pairs; the row gives their differences."""
+    from hlwnet_ros.bench.engine import EXTRA_TARGET_US, extra_cost_row
+    r = extra_cost_row(pairs=1, ues=4, duration_s=0.2)
+    assert ROW_KEYS <= set(r) and r['name'] == 'engine-ms-atcnn-extra' and r['ues'] == 4
+    assert r['repeats'] == 1 and r['min_us'] == r['median_us'] == r['max_us']
+    assert r['min_us'] == pytest.approx(r['ms_atcnn_process_us'] - r['sss_process_us'])
+    assert r['sss_process_us'] > 0.0 and r['target_us'] == EXTRA_TARGET_US
+    assert isinstance(r['warm_extra_us'], float)

@@ -214,3 +214,36 @@ def test_bench_rows_have_the_documented_names():
     batched = rows[1]
     assert batched['median_us'] == pytest.approx(batched['total_us'] / 100)
     assert all(r['min_us'] <= r['median_us'] <= r['max_us'] for r in rows)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_plain_float_interval_equals_the_kernel(seed):
+    """``interval_s`` (no numba call, ms-atcnn in the engine) gives ``predict_one``'s value."""
+    model = MsnnModel(_random_arrays(seed), _meta())
+    x = _raw_features(300, seed)
+    got = np.array([model.interval_s(*row) for row in x])
+    np.testing.assert_allclose(got, [model.predict_one(*row) for row in x], rtol=1e-12)
+    assert all(type(model.interval_s(*row)) is float for row in x[:3])
+
+
+def test_plain_float_interval_clips_and_checks_its_inputs():
+    arrays = {'w1': np.zeros((16, 3)), 'b1': np.zeros(16), 'w2': np.zeros((4, 16)),
+              'b2': np.zeros(4), 'w3': np.zeros((1, 4)), 'b3': np.array([-800.0])}
+    assert MsnnModel(arrays, _meta()).interval_s(10.0, 1.0, 1.0) == 0.01  # exp overflows
+    arrays['b3'] = np.array([50.0])
+    assert MsnnModel(arrays, _meta()).interval_s(10.0, 1.0, 1.0) == 2.0
+    two = MsnnModel(_random_arrays(1, n_in=2), _meta(features=('sinr_db', 'speed_mps')))
+    assert two.interval_s(1.0, 1.0) == pytest.approx(two.predict_one(1.0, 1.0), rel=1e-12)
+    with pytest.raises(ValueError, match='expected 2 features'):
+        two.interval_s(1.0, 1.0, 1.0)
+
+
+def test_set_plain_float_interval_routes_by_type(tmp_path):
+    _save_set(tmp_path)
+    models = MsnnSet.load('paper', tmp_path, SC)
+    x = _raw_features(4)
+    for t, row in zip(AP_TYPES, x):
+        assert models.interval_s(t, *row) == pytest.approx(models.predict_one(t, *row),
+                                                           rel=1e-12)
+    with pytest.raises(ValueError, match='AP type 7'):
+        models.interval_s(7, *x[0])
