@@ -4,7 +4,8 @@
 layers (float64 arithmetic, then float32) and sums the first layer's slot weights per
 condition position for a given UE count (see :mod:`atcnn_inference` for the algebra).
 :class:`NumpyAtcnn` adds a numpy forward of one target: what the UE agent runs, since
-importing numba would add about 120 MB to every agent process (80 MB budget).
+importing numba would add about 120 MB to every agent process (80 MB budget), and what the
+engine's ``ms-atcnn`` runs, since a process's first numba call costs about 0.5 s.
 :class:`~hlwnet_ros.learning.atcnn_inference.AtcnnModel` builds on the same weights and
 runs its first layer in numba kernels; both decide the same host.
 """
