@@ -181,9 +181,14 @@ def test_rclpy_discovery_stays_on_this_host(tmp_path):
     profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE']).read_text()
     assert '<address>127.0.0.1</address>' in profile and '<maxInitialPeersRange>150' in profile
     assert '<useBuiltinTransports>false' in profile
+    # a node process started with it (participants unknown) keeps it
+    child = dict(env)
+    assert ros_env.apply_discovery(child) == 'profile' and child == env
     # the profile written by one run is recognised as ours by the next: back to LOCALHOST
     assert ros_env.apply_discovery(env, participants=10) == 'localhost'
     assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
+    asked = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}  # this host, room for 120
+    assert ros_env.apply_discovery(asked, participants=120, profile_dir=tmp_path) == 'profile'
     user = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
     assert ros_env.apply_discovery(user, participants=120) == 'user' and len(user) == 1
 

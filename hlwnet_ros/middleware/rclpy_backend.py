@@ -30,6 +30,8 @@ _executor = None
 IDLE_S = 0.25
 """Longest wait inside the executor. Without rclpy's signal handlers (see :func:`init`) a
 SIGINT or SIGTERM is handled when the wait returns, so no wait is unbounded."""
+_first_discovery = None
+"""``(ROS_AUTOMATIC_DISCOVERY_RANGE, FASTRTPS_DEFAULT_PROFILES_FILE)`` of the first init."""
 _nodes = []
 """Every middleware node of this process (destroyed by :func:`shutdown`)."""
 _NO_REPLY = object()
@@ -312,8 +314,7 @@ def init(argv=None, domain_id=None):
     """``rclpy.init`` once per process, and the shared executor."""
     global _executor
     if not rclpy.ok():
-        from hlwnet_ros.middleware.ros_env import apply_discovery
-        apply_discovery(os.environ)
+        _check_discovery_unchanged()
         # No global ROS arguments: each node's --ros-args go to that node alone (given as
         # the first node's, its __ns/__node/-p would apply to every later node here).
         # Python's own SIGINT/SIGTERM behaviour, as on the Cyclone backend: rclpy's handlers
@@ -324,6 +325,27 @@ def init(argv=None, domain_id=None):
     if _executor is None:
         _executor = SingleThreadedExecutor()
     return _executor
+
+
+def _check_discovery_unchanged():
+    """Apply this host's discovery settings; refuse to change the profile mid-process.
+
+    Fast DDS reads ``FASTRTPS_DEFAULT_PROFILES_FILE`` once per process: a process that
+    started it without the loopback profile would, asked for it later, run with
+    ``SYSTEM_DEFAULT`` discovery and the built-in transports (multicast off the host).
+    """
+    global _first_discovery
+    from hlwnet_ros.middleware.ros_env import PROFILE_ENV, RANGE_ENV, apply_discovery
+    apply_discovery(os.environ)
+    now = (os.environ.get(RANGE_ENV), os.environ.get(PROFILE_ENV))
+    if _first_discovery is None:
+        _first_discovery = now
+    elif now != _first_discovery and now[1]:
+        raise ConfigError(
+            f'Fast DDS was started in this process with {RANGE_ENV}={_first_discovery[0]}'
+            f' and no profile; it reads {PROFILE_ENV} only once per process, so the graph '
+            f'of {now[1]} cannot be joined from here: run it from a fresh process '
+            '(hlwnet run)')
 
 
 def ok():

@@ -15,8 +15,9 @@ A process that uses them needs, from its start:
 - Discovery that stays on this host (:func:`apply_discovery`): ROS's own
   ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` by default. Fast DDS's LOCALHOST holds only
   32 participants (measured: exactly 32 of 68 matched), so above that a generated Fast DDS
-  profile takes over: UDPv4 on 127.0.0.1 only with room for 150 participant ports, shared
-  memory, 127.0.0.1 as the initial peer, no multicast (ROS2_INTEROP.md section 0).
+  profile takes over: UDPv4 on 127.0.0.1 only with room for 150 participant ports,
+  shared memory, 127.0.0.1 as the initial peer, no multicast (ROS2_INTEROP.md section 0).
+  A node process keeps the profile the orchestrator chose (it cannot count the graph).
 """
 
 import glob
@@ -148,17 +149,22 @@ def check_participants(participants: int) -> None:
 def apply_discovery(env, participants=None, profile_dir=None) -> str:
     """Keep rclpy's discovery on this host unless the user chose otherwise; say how.
 
-    ROS's own variables decide: a ``ROS_AUTOMATIC_DISCOVERY_RANGE`` or a Fast DDS profile
-    the user set is left alone (``'user'``); unset, the range becomes ``LOCALHOST``
-    (``'localhost'``), or, for more than :data:`LOCALHOST_PARTICIPANTS` participants, the
-    generated loopback profile with the range ``SYSTEM_DEFAULT`` so the profile governs
-    (``'profile'``).
+    ROS's own variables decide: a wider ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``SUBNET``,
+    ``SYSTEM_DEFAULT``, ``OFF``) or a Fast DDS profile the user set is left alone
+    (``'user'``); unset or ``LOCALHOST``, the range is ``LOCALHOST`` (``'localhost'``), or,
+    for more than :data:`LOCALHOST_PARTICIPANTS` participants, the generated loopback
+    profile with the range ``SYSTEM_DEFAULT`` so the profile governs (``'profile'``: the
+    same scope, this host, with room for the graph).
     """
     if env.get(PROFILE_ENV) and not _is_ours(env[PROFILE_ENV]):
         return 'user'
     user_range = env.get(RANGE_ENV, '').strip().upper()
-    if user_range and not (user_range == 'SYSTEM_DEFAULT' and env.get(PROFILE_ENV)):
+    ours = user_range == 'SYSTEM_DEFAULT' and bool(env.get(PROFILE_ENV))
+    # LOCALHOST, asked for or not, is this host: kept, with the profile where it is full
+    if user_range not in ('', 'LOCALHOST') and not ours:
         return 'user'
+    if ours and participants is None:  # a node process: keep what the orchestrator chose
+        return 'profile'
     if participants is not None and participants > LOCALHOST_PARTICIPANTS \
             and not env.get(PEERS_ENV):
         env[PROFILE_ENV] = str(write_loopback_profile(profile_dir))

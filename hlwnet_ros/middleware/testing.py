@@ -37,16 +37,3 @@ def isolate(monkeypatch, test_name: str) -> int:
     monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
     return domain
 
-
-def use_backend(monkeypatch, name: str) -> None:
-    """Make ``hlwnet_ros.middleware`` resolve to backend ``name`` in this process.
-
-    The package binds ``Node``, ``spin`` & co. to the backend on first use; forget those
-    bindings so the next lookup follows ``HLWNET_MIDDLEWARE`` (undone after the test).
-    """
-    import hlwnet_ros.middleware as mw
-    from hlwnet_ros.middleware import _BACKEND_NAMES
-    monkeypatch.setenv(backend.ENV, name)
-    for attr in _BACKEND_NAMES:
-        if attr in vars(mw):
-            monkeypatch.delattr(mw, attr)

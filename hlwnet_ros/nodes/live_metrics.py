@@ -45,6 +45,10 @@ class LiveMetrics:
         self.signalling = SignallingLatency()
         self.feedback = 0
         self.feedback_next = np.zeros(self.n_ues, dtype=np.int64)
+        self.feedback_of = np.zeros(self.n_ues, dtype=np.int64)
+        """UeFeedback messages received per UE."""
+        self.feedback_announced = np.zeros(self.n_ues, dtype=np.int64)
+        """UeFeedback messages each UE says it has sent (its latest StepDone)."""
         self.last_done = {}
         self.lost_messages = 0
         self._last_seq = {}
@@ -81,6 +85,7 @@ class LiveMetrics:
         """One UE update: a decision (unless the controller decided) and its interval."""
         self.feedback += 1
         k = int(msg.ue_id)
+        self.feedback_of[k] += 1
         steps = self._interval_steps(msg.next_interval_s)
         self.feedback_next[k] = max(self.feedback_next[k], int(msg.step) + steps)
         if not self.controlled:
@@ -104,6 +109,15 @@ class LiveMetrics:
         back = _ns(msg.response_received)
         if sent and back >= sent:
             self.latencies_ms.append((back - sent) / 1e6)
+
+    def expect_feedback(self, ue: int, sent: int) -> None:
+        """UE ``ue`` has published ``sent`` feedback messages so far (from its StepDone).
+
+        Topics are not ordered against each other: a StepDone can arrive before the
+        feedback the UE published just before it (seen on Fast DDS at the last steps).
+        """
+        if 0 <= ue < self.n_ues:
+            self.feedback_announced[ue] = max(self.feedback_announced[ue], sent)
 
     def on_done(self, node: str, step: int) -> None:
         """A node reported a step (StepDone or ApState)."""
@@ -130,7 +144,9 @@ class LiveMetrics:
         if realtime:
             return out
         late = [k for k in range(self.n_ues)
-                if self.feedback_next[k] < self.n_steps and f'ue_{k}' not in lost]
+                if (self.feedback_next[k] < self.n_steps
+                    or self.feedback_of[k] < self.feedback_announced[k])
+                and f'ue_{k}' not in lost]
         if late:
             out.append(f'feedback of UEs {late[:8]}')
         if self.moves_recorded < self.association_changes:

@@ -39,6 +39,10 @@ SUMMARY_FILE = 'summary.json'
 TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the bag's service taps
 REALTIME_GRACE_S = 0.5
 """Realtime: seconds after the last step's throughput for the last events to come in."""
+LOCKSTEP_QUIET_S = 0.2
+"""The record is complete only once nothing has arrived for this long: a busy recorder's
+readers can still hold the last steps' feedback and StepDone after the last throughput
+was taken (seen on rclpy, whose executor takes one topic's samples before another's)."""
 
 
 class MetricsRecorder(GraphNodeMixin, Node):
@@ -183,6 +187,8 @@ class MetricsRecorder(GraphNodeMixin, Node):
             return
         self.live.count_seq(topics.STEP_DONE, node, msg.seq)
         self.live.on_done(node, int(msg.step))
+        if msg.role == msg.ROLE_UE:
+            self.live.expect_feedback(int(msg.entity_id), int(msg.feedback_sent))
 
     def on_ap_state(self, msg) -> None:
         """An AP's allocation of a step."""
@@ -207,8 +213,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
         realtime = self.params.realtime
         missing = self.live.missing(lost, realtime=realtime)
         idle = time.monotonic() - self._last_message_at
-        if not missing and (not realtime or time.monotonic() - self._last_step_at
-                            >= REALTIME_GRACE_S):
+        quiet = time.monotonic() - self._last_message_at >= LOCKSTEP_QUIET_S
+        if not missing and quiet and (not realtime or time.monotonic() - self._last_step_at
+                                      >= REALTIME_GRACE_S):
             self._finish(True, missing, lost)
         elif not missing:
             return

@@ -100,6 +100,8 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self._done_type = self.msg_type(topics.TYPES[topics.STEP_DONE])
         self.feedback_pub = self.create_publisher(self._feedback_type, topics.FEEDBACK,
                                                   qos[topics.FEEDBACK])
+        self.feedback_sent = 0
+        """UeFeedback messages published (told in each StepDone)."""
         self.event_pub = self.create_publisher(topics.TYPES[topics.HANDOVER_EVENTS],
                                                topics.HANDOVER_EVENTS,
                                                qos[topics.HANDOVER_EVENTS])
@@ -316,6 +318,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self._land(n)
 
     def _publish_feedback(self, n, ch, host, interval_s, runtime_s, effect) -> None:
+        self.feedback_sent += 1
         self.feedback_pub.publish(self._feedback_type(
             stamp=self.stamp_of(n), step=n, ue_id=self.ue, n_aps=ch.n_aps, sinr_db=ch.sinr_db,
             rate_mbps=ch.rate_mbps, x_m=ch.x_m, y_m=ch.y_m, vx_mps=ch.vx_mps,
@@ -371,7 +374,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
     def _finish_step(self, n: int) -> None:
         self.done_pub.publish(self._done_type(
             stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE, entity_id=self.ue,
-            compute_s=time.perf_counter() - self._started))
+            compute_s=time.perf_counter() - self._started, feedback_sent=self.feedback_sent))
         self.step = n + 1
         self._inputs = {}
         self._busy = False

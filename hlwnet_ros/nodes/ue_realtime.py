@@ -227,7 +227,8 @@ class RealtimeAgentMixin:
         self._rt_beat_at = time.monotonic()
         self.done_pub.publish(self._done_type(
             stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE,
-            entity_id=self.ue, compute_s=compute_s, steps_skipped=self.steps_skipped))
+            entity_id=self.ue, compute_s=compute_s, steps_skipped=self.steps_skipped,
+            feedback_sent=self.feedback_sent))
 
     # --- sleeping between updates ---------------------------------------------------------
     def _rt_plan_wake(self) -> None:

@@ -16,5 +16,7 @@ uint64 step                         # the completed step
 uint8 role                          # ROLE_*
 int32 entity_id                     # ue_id for ROLE_UE, ap_id for ROLE_AP, else 0
 float64 compute_s                   # wall-clock time the sender spent on the step, seconds
+uint64 feedback_sent                # UE agents: UeFeedback messages published so far
+                                    # (cumulative; the recorder waits for each of them)
 uint64 steps_skipped                # realtime UE agents: steps by which their updates came
                                     # after the due step so far (cumulative)
