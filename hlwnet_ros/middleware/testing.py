@@ -36,4 +36,3 @@ def isolate(monkeypatch, test_name: str) -> int:
     monkeypatch.delenv('ROS_STATIC_PEERS', raising=False)
     monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
     return domain
-
