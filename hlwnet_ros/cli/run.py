@@ -18,8 +18,9 @@ import math
 import time
 
 DESCRIPTION = (
-    'Run one trial as a node graph over the middleware (Cyclone DDS, or rclpy in a ROS 2 '
-    'install): room_sim, one access_point per AP, one ue_agent per UE, lb_controller for '
+    'Run one trial as a node graph over the middleware (Cyclone DDS, or rclpy with '
+    'HLWNET_MIDDLEWARE=rclpy): room_sim, one access_point per AP, one ue_agent per UE, '
+    'lb_controller for '
     'network-centric policies such as gt, and metrics_recorder, each its own process '
     '(--compose: all in one). Waits until every node and endpoint is discovered, runs in '
     'lockstep (the simulator advances when every node has finished the step) or in realtime '

@@ -12,9 +12,10 @@
             self.pub = self.create_publisher(Ping, '/chatter', RELIABLE(10))
             self.create_timer(0.1, lambda: self.pub.publish(Ping(origin=self.get_name())))
 
-The backend is chosen once per process (:mod:`.backend`: ``HLWNET_MIDDLEWARE``, rclpy when
-importable, else Cyclone DDS) the first time ``Node``, ``spin`` & co. are looked up here, so
-importing the QoS profiles or the ``--ros-args`` parser alone loads no DDS library.
+The backend is chosen once per process (:mod:`.backend`: ``HLWNET_MIDDLEWARE=rclpy`` or
+``cyclonedds``; ``auto`` is Cyclone DDS for now) the first time ``Node``, ``spin`` & co. are
+looked up here, so importing the QoS profiles or the ``--ros-args`` parser alone loads no
+DDS library.
 """
 
 from hlwnet_ros.middleware.futures import Future
