@@ -1,12 +1,14 @@
-"""The rclpy backend: the middleware API as a thin layer over a sourced ROS 2 install.
+"""The rclpy backend: the middleware API as a thin layer over rclpy (ROS 2 Jazzy).
 
+rclpy comes from the venv's Jazzy wheels (``make venv``) or a sourced ROS 2 install.
 Everything ROS does itself is left to rclpy (the rmw, ``--ros-args``, parameters
 services, ``/clock`` and ``use_sim_time``, logging, the graph). This layer only adds what the
 Cyclone backend promises too: the same parameter type checks and validators (a bad value
 is a :class:`~hlwnet_ros.errors.ConfigError`), ``validate`` hooks and exception-safe
-callbacks on subscriptions, automatic ``seq`` numbers, ``get_clock().now()`` in
-nanoseconds, and one single-threaded executor for every node of the process (``--compose``).
-Message types are the rosidl ones of a built ``hlwnet_msgs`` (``colcon build``).
+callbacks on subscriptions, services and timers, automatic ``seq`` numbers, the graph's
+service QoS, ``get_clock().now()`` in nanoseconds, and one single-threaded executor for
+every node of the process (``--compose``). Message types are the rosidl ones of
+hlwnet_msgs as colcon built it (``install/``).
 """
 
 import importlib
@@ -16,8 +18,8 @@ import traceback
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import params as P
