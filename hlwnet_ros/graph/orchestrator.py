@@ -135,18 +135,19 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     """Run ``cfg`` (one trial, seed ``cfg.seed``) as a node graph; see the module docstring."""
     out = Path(opts.out_dir)
     log_dir = out / 'logs'
+    params_file = out / 'params.yaml'
     import hlwnet_ros.middleware as mw
-    if mw.backend_name() == 'rclpy':  # refused before anything is written
+    on_rclpy = mw.backend_name() == 'rclpy'
+    procs = plan_processes(cfg, opts, params_file, log_dir)  # nothing started or written
+    if on_rclpy:  # refused before anything is written
         from hlwnet_ros.middleware.ros_env import check_participants
-        check_participants(len(plan_processes(cfg, opts, out / 'params.yaml', log_dir)) + 1)
+        check_participants(len(procs) + 1)
     log_dir.mkdir(parents=True, exist_ok=True)
     for stale in [out / 'summary.json', out / 'room_sim.json', *log_dir.glob('*.log')]:
         stale.unlink(missing_ok=True)
-    params_file = out / 'params.yaml'
     write_params(cfg, opts, params_file)
     _warm_map(cfg)
-    procs = plan_processes(cfg, opts, params_file, log_dir)
-    if mw.backend_name() == 'rclpy':
+    if on_rclpy:
         _ros_environment(procs, out)
     probe = mw.Node(PROBE_NODE, argv=[])
     if opts.adjust_processes is not None:
@@ -181,7 +182,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     for p in procs:
         p.sample_rss()
     stop_all(procs)
-    if mw.backend_name() == 'rclpy':  # what a killed Fast DDS process left in /dev/shm
+    if on_rclpy:  # what a killed Fast DDS process left in /dev/shm
         from hlwnet_ros.middleware.ros_env import clean_stale_shm
         clean_stale_shm()
     return _outcome(cfg, opts, procs, timings, problem)

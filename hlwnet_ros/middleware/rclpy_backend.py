@@ -14,6 +14,7 @@ hlwnet_msgs as colcon built it (``install/``).
 import importlib
 import os
 import sys
+import time
 import traceback
 
 import rclpy
@@ -80,6 +81,15 @@ def to_profile(qos) -> QoSProfile:
         depth=max(qos.depth, 1))
 
 
+def _report_raise(logger, what: str) -> None:
+    """Log the exception being handled, at most once a second.
+
+    A callback's exception is reported here instead of ending the executor's spin, which
+    is what rclpy does with it.
+    """
+    logger.error(f'{what} raised:\n{traceback.format_exc()}', throttle_duration_sec=1.0)
+
+
 def _has_seq(msg_type):
     return 'seq' in msg_type.get_fields_and_field_types()
 
@@ -102,7 +112,6 @@ class _Clock:
         return self._clock.now().to_msg()
 
     def wall_msg(self):
-        import time
         sec, nsec = divmod(time.time_ns(), 1_000_000_000)
         return self._time_type(sec=sec, nanosec=nsec)
 
@@ -223,8 +232,7 @@ class Node(GraphWaitMixin):
                     return
                 callback(msg)
             except Exception:  # noqa: BLE001 - keep the executor alive
-                logger.error(f'callback for {topic} raised:\n{traceback.format_exc()}',
-                             throttle_duration_sec=1.0)
+                _report_raise(logger, f'callback for {topic}')
         return self._node.create_subscription(msg_type, topic, guarded, to_profile(qos), raw=raw)
 
     def set_subscription_waking(self, subscription, waking: bool) -> None:
@@ -249,8 +257,7 @@ class Node(GraphWaitMixin):
             try:
                 response = callback(request, response)
             except Exception:  # noqa: BLE001 - one bad request must not end the node
-                logger.error(f'service {srv_name} callback raised (no reply sent):\n'
-                             f'{traceback.format_exc()}', throttle_duration_sec=1.0)
+                _report_raise(logger, f'service {srv_name} callback (no reply sent)')
                 return _NO_REPLY
             if auto_seq:
                 counter[0] += 1
@@ -278,8 +285,7 @@ class Node(GraphWaitMixin):
             try:
                 callback()
             except Exception:  # noqa: BLE001 - keep the executor alive
-                logger.error(f'timer callback raised:\n{traceback.format_exc()}',
-                             throttle_duration_sec=1.0)
+                _report_raise(logger, 'timer callback')
         timer = self._node.create_timer(timer_period_sec, guarded)
         node, real_destroy = self._node, timer.destroy
 
@@ -369,8 +375,17 @@ def spin(node=None):
 
 
 def spin_until_future_complete(node, future, timeout_sec=None):
-    """Spin until ``future`` completes; return ``future.done()``."""
-    _executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
+    """Spin until ``future`` completes or ``timeout_sec`` passes; return ``future.done()``.
+
+    A loop of ``spin_once``: rclpy's own ``spin_until_future_complete`` costs 7.5-8.3 ms
+    p50 per service call here, the loop 0.27 ms (ROS2_INTEROP.md section 0).
+    """
+    deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+    while not future.done() and _executor is not None:
+        left = IDLE_S if deadline is None else deadline - time.monotonic()
+        if left <= 0:
+            break
+        _executor.spin_once(timeout_sec=min(left, IDLE_S))
     return future.done()
 
 

@@ -25,6 +25,9 @@ import os
 import sys
 from pathlib import Path
 
+from hlwnet_ros.middleware.discovery_config import (DOMAIN_GAIN, PARTICIPANT_GAIN,
+                                                    UNICAST_OFFSET)
+
 GUARD = '_ROS_WHEELS_BOOTSTRAP_COMPLETE'
 """Set by the wheels' bootstrapper once ``LD_LIBRARY_PATH`` is in place (skips its re-exec)."""
 PREFIX_ENV = 'HLWNET_MSGS_PREFIX'
@@ -34,8 +37,8 @@ PEERS_ENV = 'ROS_STATIC_PEERS'
 PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 LOCALHOST_PARTICIPANTS = 32
 """Participants that Fast DDS's ``LOCALHOST`` discovery range lets match on one host."""
-DOMAIN_PARTICIPANTS = 120
-"""Participants one domain id holds before their ports reach the next domain's: RTPS
+DOMAIN_PARTICIPANTS = (DOMAIN_GAIN - UNICAST_OFFSET) // PARTICIPANT_GAIN + 1
+"""Participants one domain id holds before their ports reach the next domain's (120): RTPS
 unicast ports are 7400 + 250 * domain + 10 + 2 * participant index (+1 for user data),
 so index 120 would take the next domain's discovery port."""
 PROFILE_PARTICIPANTS = 150

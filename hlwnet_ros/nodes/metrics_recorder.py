@@ -40,9 +40,10 @@ TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the bag's service ta
 REALTIME_GRACE_S = 0.5
 """Realtime: seconds after the last step's throughput for the last events to come in."""
 LOCKSTEP_QUIET_S = 0.2
-"""Lockstep: the record is complete only once nothing has arrived for this long: a busy recorder's
-readers can still hold the last steps' feedback and StepDone after the last throughput
-was taken (seen on rclpy, whose executor takes one topic's samples before another's)."""
+"""Lockstep: the record is complete only once nothing has arrived for this long: a busy
+recorder's readers can still hold the last steps' feedback and StepDone after the last
+throughput was taken (seen on rclpy, whose executor takes one topic's samples before
+another's)."""
 
 
 class MetricsRecorder(GraphNodeMixin, Node):
@@ -214,7 +215,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         missing = self.live.missing(lost, realtime=realtime)
         idle = time.monotonic() - self._last_message_at
         # realtime nodes beat on (AP and UE heartbeats): there the grace after the last step
-        quiet = realtime or time.monotonic() - self._last_message_at >= LOCKSTEP_QUIET_S
+        quiet = realtime or idle >= LOCKSTEP_QUIET_S
         if not missing and quiet and (not realtime or time.monotonic() - self._last_step_at
                                       >= REALTIME_GRACE_S):
             self._finish(True, missing, lost)
