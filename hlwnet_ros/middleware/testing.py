@@ -6,17 +6,38 @@ discovery, so parallel test runs and anything else on the host stay apart; the g
 run once per available backend (Cyclone DDS always, rclpy where it is installed).
 """
 
+import os
 import zlib
 
+from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import backend
 
 FIRST_DOMAIN, LAST_DOMAIN = 1, 101
 
 
+def domain_range() -> tuple:
+    """The domain ids tests may use: 1..101, or ``HLWNET_TEST_DOMAINS=A-B`` inside it.
+
+    Two test runs on one host (two checkouts, say) each name a disjoint range so that the
+    same test in both never shares a domain.
+    """
+    spec = os.environ.get('HLWNET_TEST_DOMAINS', '').strip()
+    if not spec:
+        return FIRST_DOMAIN, LAST_DOMAIN
+    try:
+        first, last = (int(part) for part in spec.split('-'))
+    except ValueError:
+        raise ConfigError(f'HLWNET_TEST_DOMAINS={spec!r}: expected A-B, e.g. 30-60') from None
+    if not FIRST_DOMAIN <= first <= last <= LAST_DOMAIN:
+        raise ConfigError(f'HLWNET_TEST_DOMAINS={spec!r}: must lie within '
+                          f'{FIRST_DOMAIN}-{LAST_DOMAIN}')
+    return first, last
+
+
 def domain_for(test_name: str) -> int:
-    """A stable domain id in 1..101 for ``test_name``."""
-    span = LAST_DOMAIN - FIRST_DOMAIN + 1
-    return FIRST_DOMAIN + zlib.crc32(test_name.encode()) % span
+    """A stable domain id in :func:`domain_range` (1..101 by default) for ``test_name``."""
+    first, last = domain_range()
+    return first + zlib.crc32(test_name.encode()) % (last - first + 1)
 
 
 def available_backends():
