@@ -35,6 +35,10 @@ IDLE_S = 0.25
 SIGINT or SIGTERM is handled when the wait returns, so no wait is unbounded."""
 _first_discovery = None
 """``(ROS_AUTOMATIC_DISCOVERY_RANGE, FASTRTPS_DEFAULT_PROFILES_FILE)`` of the first init."""
+EXECUTOR_ENV = 'HLWNET_RCLPY_EXECUTOR'
+EXECUTORS = ('single-threaded', 'events')
+DEFAULT_EXECUTOR = 'events'
+"""rclpy's executor for every node of a process (``HLWNET_RCLPY_EXECUTOR`` picks)."""
 _nodes = []
 """Every middleware node of this process (destroyed by :func:`shutdown`)."""
 _NO_REPLY = object()
@@ -331,8 +335,23 @@ def init(argv=None, domain_id=None):
         rclpy.init(args=['hlwnet'], domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
     if _executor is None:
-        _executor = SingleThreadedExecutor()
+        _executor = make_executor(os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR)
     return _executor
+
+
+def make_executor(name: str):
+    """A new rclpy executor by name: ``single-threaded`` or ``events``.
+
+    ``events`` is ``rclpy.experimental.EventsExecutor`` (C++; rclpy calls it experimental).
+    It is only ever driven by ``spin_once`` here: its ``spin()`` stalled in two probes of
+    ROS2_INTEROP.md section 0.
+    """
+    if name == 'single-threaded':
+        return SingleThreadedExecutor()
+    if name == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    raise ConfigError(f'{EXECUTOR_ENV}={name!r}: expected one of {", ".join(EXECUTORS)}')
 
 
 def _check_discovery_unchanged():

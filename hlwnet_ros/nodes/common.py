@@ -85,6 +85,21 @@ class GraphNodeMixin:
             raise ConfigError(self._fatal)
 
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+"""The node name discovery gives an endpoint no node owns (a bare DDS reader)."""
+
+
+def endpoint_node_name(info) -> str:
+    """The node name of one ``get_*_info_by_topic`` entry (an rclpy object or a dict)."""
+    return info['node_name'] if isinstance(info, dict) else info.node_name
+
+
+def graph_node_names(n_ues: int, n_aps: int) -> set:
+    """Every node name a graph of ``n_ues`` UEs and ``n_aps`` APs may have."""
+    return ({topics.ue_node(k) for k in range(n_ues)} | {topics.ap_node(a) for a in range(n_aps)}
+            | {topics.SIM_NODE, topics.RECORDER_NODE, topics.CONTROLLER_NODE})
+
+
 def check_id(name: str, value: int, count: int, what: str) -> int:
     """``value`` if it is in ``[0, count)``; else ConfigError naming parameter ``name``."""
     if not 0 <= value < count:

@@ -31,7 +31,8 @@ from hlwnet_ros.errors import HlwnetError
 from hlwnet_ros.middleware import Node
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.barrier import PhaseBarrier
-from hlwnet_ros.nodes.common import GraphNodeMixin
+from hlwnet_ros.nodes.common import (UNKNOWN_NODE, GraphNodeMixin, endpoint_node_name,
+                                     graph_node_names)
 from hlwnet_ros.nodes.conversions import (ap_view, channel_state_msg, f64_seq, i32_seq,
                                           snapshot_msg, u8_seq)
 from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
@@ -141,8 +142,8 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             (self.pubs[topics.UES_DONE], p.n_aps + bag, f'{p.n_aps + bag} readers of '
              f'{topics.UES_DONE}'),
             (self.pubs[topics.THROUGHPUT], rec, topics.THROUGHPUT)]
-        out = [f'{what} ({pub.get_subscription_count()}/{n} matched)'
-               for pub, n, what in want_readers if pub.get_subscription_count() < n]
+        out = [f'{what} ({count}/{n} matched)' for pub, n, what in want_readers
+               if (count := self._graph_readers(pub, n)) < n]
         want_writers = [(self.subs[topics.STEP_DONE], p.n_ues + int(self.controlled)),
                         (self.subs[topics.FEEDBACK], p.n_ues)]
         if self.controlled:
@@ -152,6 +153,22 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
                 for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
         return out
+
+    def _graph_readers(self, pub, want: int) -> int:
+        """Matched readers of ``pub`` that belong to this graph (at most what is matched).
+
+        A user's listener on the topic is matched too: counted, it would stand in for a
+        graph reader that is not there yet (the recorder's, say) and step 0 would begin
+        without it. The node names are asked only once the count alone would pass.
+        """
+        count = pub.get_subscription_count()
+        if count < want:
+            return count
+        ours = graph_node_names(self.params.n_ues, self.params.n_aps)
+        foreign = [name for name in map(endpoint_node_name,
+                                        self.get_subscriptions_info_by_topic(pub.topic_name))
+                   if name not in ours and name != UNKNOWN_NODE]
+        return count - len(foreign)
 
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
