@@ -25,12 +25,12 @@ def kill_at_step(state, name, step, sig, flag=None):
     flag = name if flag is None else flag
 
     def arm(probe):
-        reg = probe.context.registry
+        from hlwnet_ros.middleware import get_message_type
 
         def on_step(msg):
             if msg.step == step and flag not in state:
                 state[flag] = True
                 next(p for p in state['procs'] if p.name == name).signal(sig)
-        probe.create_subscription(reg.message_class(topics.TYPES[topics.THROUGHPUT]),
+        probe.create_subscription(get_message_type(topics.TYPES[topics.THROUGHPUT]),
                                   topics.THROUGHPUT, on_step, topics.RECORDER_QOS)
     return arm

@@ -19,7 +19,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from hlwnet_ros.graph.contract import GraphShape, node_endpoints
 from hlwnet_ros.nodes import topics as T
@@ -49,9 +48,16 @@ def _qos_problem(want, got) -> str:
 def _infos(probe, ep):
     """Endpoint infos of a topic (dicts on Cyclone DDS; rclpy's objects converted)."""
     if ep.kind == 'srv':
-        from hlwnet_ros.middleware.names import dds_service_topics
-        request, _ = dds_service_topics(ep.name)
-        return probe.context.graph_cache().endpoints_info(request, writers=False)
+        cache = getattr(getattr(probe, 'context', None), 'graph_cache', None)
+        if cache is not None:  # Cyclone DDS: the request reader, with its QoS
+            from hlwnet_ros.middleware.names import dds_service_topics
+            request, _ = dds_service_topics(ep.name)
+            return cache().endpoints_info(request, writers=False)
+        return [{'node_name': name, 'node_namespace': ns, 'topic_type': types[0] + '_Request',
+                 'qos': None}  # rclpy: servers by node (no QoS for service endpoints)
+                for name, ns in probe.get_node_names_and_namespaces()
+                for srv, types in probe.get_service_names_and_types_by_node(name, ns)
+                if srv == ep.name and types]
     getter = probe.get_publishers_info_by_topic if ep.kind == 'pub' else \
         probe.get_subscriptions_info_by_topic
     out = []
@@ -107,16 +113,17 @@ class Injector:
     def __init__(self, probe, shape: GraphShape):
         self.probe = probe
         n, a = shape.n_ues, shape.n_aps
-        mt = probe.context.registry.message_class
-        nan3 = np.full(3, np.nan)
-        nan_a = np.full(a, np.nan)
+        from hlwnet_ros.middleware import get_message_type as mt
+        nan3 = [float('nan')] * 3  # lists: rosidl's classes take no numpy arrays
+        nan_a = [float('nan')] * a
+        zeros = [0.0] * a
         done, fb = mt(T.TYPES[T.STEP_DONE]), mt(T.TYPES[T.FEEDBACK])
         cs, aps = mt(T.CHANNEL_STATE_TYPE), mt(T.AP_STATE_TYPE)
         self.samples = {
             T.UES_DONE: [done(step=0, role=5, compute_s=float('nan'))],
             T.STEP_DONE: [done(step=0, role=1, compute_s=float('nan'))],
             T.FEEDBACK: [fb(step=0, ue_id=0, n_aps=a, sinr_db=nan3),
-                         fb(step=0, ue_id=n + 5, n_aps=a, sinr_db=np.zeros(a))],
+                         fb(step=0, ue_id=n + 5, n_aps=a, sinr_db=zeros)],
             T.THROUGHPUT: [mt(T.TYPES[T.THROUGHPUT])(step=0, n_ues=n, throughput_mbps=[1.0])],
             T.SNAPSHOT: [mt(T.TYPES[T.SNAPSHOT])(step=0, n_ues=n, n_aps=a, sinr_db=nan3)],
             T.ASSIGNMENT: [mt(T.TYPES[T.ASSIGNMENT])(step=0, n_ues=n, hosts=[0]),
@@ -125,9 +132,8 @@ class Injector:
         for k in range(n):
             self.samples[T.channel_state(k)] = [
                 cs(step=0, ue_id=k, n_aps=a, sinr_db=nan3),
-                cs(step=0, ue_id=k, n_aps=a, sinr_db=nan_a, capacity_mbps=np.zeros(a)),
-                cs(step=0, ue_id=n + 7, n_aps=a, sinr_db=np.zeros(a),
-                   capacity_mbps=np.zeros(a))]
+                cs(step=0, ue_id=k, n_aps=a, sinr_db=nan_a, capacity_mbps=zeros),
+                cs(step=0, ue_id=n + 7, n_aps=a, sinr_db=zeros, capacity_mbps=zeros)]
         for i in range(a):
             self.samples[T.ap_state(i)] = [aps(step=0, ap_id=i, n_attached=3,
                                                attached_ues=[0])]
@@ -161,12 +167,12 @@ class StampWatch:
         self.seen = {}
         self.steps = 0
         self.on_step = None
-        reg = probe.context.registry
-        probe.create_subscription(reg.message_class(T.TYPES[T.STEP_DONE]), T.STEP_DONE,
+        from hlwnet_ros.middleware import get_message_type
+        probe.create_subscription(get_message_type(T.TYPES[T.STEP_DONE]), T.STEP_DONE,
                                   self._done, T.RECORDER_QOS)
-        probe.create_subscription(reg.message_class(T.TYPES[T.THROUGHPUT]), T.THROUGHPUT,
+        probe.create_subscription(get_message_type(T.TYPES[T.THROUGHPUT]), T.THROUGHPUT,
                                   self._throughput, T.RECORDER_QOS)
-        self._ap_type = reg.message_class(T.AP_STATE_TYPE)
+        self._ap_type = get_message_type(T.AP_STATE_TYPE)
         self.probe = probe
 
     def watch_aps(self, n_aps: int) -> None:

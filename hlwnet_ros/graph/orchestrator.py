@@ -196,9 +196,15 @@ def _ros_environment(procs, out: Path) -> None:
     """
     from hlwnet_ros.middleware import ros_env
     env = ros_env.process_environment(participants=len(procs) + 1, profile_dir=out / 'dds')
-    for key in (ros_env.RANGE_ENV, ros_env.PROFILE_ENV):
-        if key in env:
-            os.environ[key] = env[key]
+    from hlwnet_ros.middleware.rclpy_backend import first_discovery
+    first = first_discovery()
+    # Fast DDS reads its profile once per process: a process that already ran rclpy with
+    # other settings (an earlier, smaller graph) keeps them for its probe, one more
+    # loopback participant that the nodes' discovery reaches either way
+    if first is None or first == (env.get(ros_env.RANGE_ENV), env.get(ros_env.PROFILE_ENV)):
+        for key in (ros_env.RANGE_ENV, ros_env.PROFILE_ENV):
+            if key in env:
+                os.environ[key] = env[key]
     for p in procs:
         p.env.update(env)
         p.env.update(SINGLE_THREAD_ENV)

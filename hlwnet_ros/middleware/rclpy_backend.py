@@ -354,6 +354,11 @@ def make_executor(name: str):
     raise ConfigError(f'{EXECUTOR_ENV}={name!r}: expected one of {", ".join(EXECUTORS)}')
 
 
+def first_discovery():
+    """``(range, profile)`` this process's Fast DDS started with; ``None`` before then."""
+    return _first_discovery
+
+
 def _check_discovery_unchanged():
     """Apply this host's discovery settings; refuse to change the profile mid-process.
 
