@@ -85,7 +85,8 @@ class NodeProcess:
         with open(self.log_path, 'wb') as log:
             self.proc = subprocess.Popen(self.command, stdout=log, stderr=subprocess.STDOUT,
                                          stdin=subprocess.DEVNULL, env=self.env,
-                                         start_new_session=True)
+                                         start_new_session=True,
+                                         preexec_fn=_end_with_parent)
         self.started_at = time.monotonic()
 
     @property
@@ -141,6 +142,27 @@ class NodeProcess:
         except OSError:
             return ''
         return '\n'.join(text.rstrip().splitlines()[-lines:])
+
+
+def _end_with_parent() -> None:
+    """In the child before exec: SIGTERM when the orchestrator dies (Linux's PDEATHSIG).
+
+    A node of its own session outlives a killed orchestrator otherwise, and idles on the
+    domain for good (a later graph on that domain would count it as one of its own).
+    """
+    if _PRCTL is not None:  # loaded beforehand: nothing is imported between fork and exec
+        _PRCTL(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG = 1
+
+
+def _load_prctl():
+    try:
+        import ctypes
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not Linux: the orchestrator's stop_all only
+        return None
+
+
+_PRCTL = _load_prctl()
 
 
 def stop_all(procs, sigint_grace_s: float = 5.0, sigterm_grace_s: float = 5.0) -> None:

@@ -174,7 +174,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         problem = _wait_for_end(procs, opts, cfg, probe, timings)
         timings['run_s'] = time.monotonic() - run_start
         timings['run_cpu_s'] = timings.pop('cpu_at_end', _cpu(procs)) - cpu_start
-    except KeyboardInterrupt:
+    except BaseException:  # an interrupt, or a bug of a hook: no node outlives the run
         stop_all(procs)
         raise
     finally:

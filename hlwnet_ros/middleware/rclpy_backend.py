@@ -334,9 +334,21 @@ def init(argv=None, domain_id=None):
         # (a multiprocessing pool's terminate() then waits forever on its workers).
         rclpy.init(args=['hlwnet'], domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
+    elif domain_id is not None and domain_id != _domain_of_context():
+        raise ConfigError(f'rclpy runs on domain {_domain_of_context()} in this process; a node '
+                          f'on domain {domain_id} needs shutdown() first (one context, one '
+                          'domain)')
     if _executor is None:
-        _executor = make_executor(os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR)
+        try:
+            _executor = make_executor(os.environ.get(EXECUTOR_ENV) or DEFAULT_EXECUTOR)
+        except BaseException:
+            rclpy.try_shutdown()
+            raise
     return _executor
+
+
+def _domain_of_context() -> int:
+    return rclpy.get_default_context().get_domain_id()
 
 
 def make_executor(name: str):
@@ -349,8 +361,12 @@ def make_executor(name: str):
     if name == 'single-threaded':
         return SingleThreadedExecutor()
     if name == 'events':
+        import contextlib
         from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
+        # it enables faulthandler on sys.stderr, which must be a real file (not so under
+        # pytest's capture): the process's own stderr is
+        with contextlib.redirect_stderr(sys.__stderr__ or sys.stderr):
+            return EventsExecutor()
     raise ConfigError(f'{EXECUTOR_ENV}={name!r}: expected one of {", ".join(EXECUTORS)}')
 
 
