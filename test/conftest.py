@@ -33,9 +33,23 @@ def shared_reference(repo_root) -> Path:
 
 @pytest.fixture
 def domain(monkeypatch, request):
-    """A DDS domain of this test's own, with loopback discovery (the graph tests)."""
+    """A DDS domain of this test's own, with loopback discovery (the graph tests).
+
+    In a module with ``EVERY_BACKEND = True`` the test runs once per available backend
+    (``HLWNET_MIDDLEWARE`` set to it; the test id names it); elsewhere on ``auto``.
+    """
+    from hlwnet_ros.middleware import backend
     from hlwnet_ros.middleware.testing import isolate
+    chosen = getattr(request, 'param', None)
+    if chosen is not None:
+        monkeypatch.setenv(backend.ENV, chosen)
     return isolate(monkeypatch, request.node.name)
+
+
+def pytest_generate_tests(metafunc):
+    """Graph test modules that say ``EVERY_BACKEND = True`` run on each backend."""
+    if getattr(metafunc.module, 'EVERY_BACKEND', False) and 'domain' in metafunc.fixturenames:
+        metafunc.parametrize('domain', _backends(), indirect=True)
 
 
 def _backends():

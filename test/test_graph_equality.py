@@ -14,6 +14,9 @@ from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
 from hlwnet_ros.scenario import PRESETS
 
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
+
 CASES = [('sss-ttt', None, 11), ('gt', 0.2, 12), ('ms-atcnn', None, 13)]
 """(policy, interval, seed): the issue's three policies."""
 

@@ -16,6 +16,9 @@ from hlwnet_ros.scenario import load_scenario
 
 from graph_checks import kill_at_step
 
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
+
 SMALL = load_scenario('ji2024', ['lifi_grid=1'])
 
 

@@ -20,6 +20,9 @@ from hlwnet_ros.scenario import PRESETS, load_scenario
 
 from graph_checks import kill_at_step, open_with_rosbags
 
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
+
 REALTIME_KEYS = ('mode', 'rtf_target', 'rtf_achieved', 'late_steps', 'late_step_fraction',
                  'ue_steps_skipped')
 

@@ -99,6 +99,9 @@ PUBLISHER = r'''
 import sys, time
 import hlwnet_ros.middleware as mw
 from hlwnet_ros.middleware import qos
+
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
 node = mw.Node('talker_' + sys.argv[1], argv=[], domain_id=int(sys.argv[1]))
 t = mw.get_message_type('hlwnet_msgs/msg/StepDone')
 pub = node.create_publisher(t, '/hlwnet/step_done', qos.RELIABLE(10))

@@ -13,6 +13,9 @@ from hlwnet_ros.graph.equality import engine_summary
 from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
 from hlwnet_ros.scenario import PRESETS
 
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
+
 
 @pytest.fixture(scope='module')
 def cfg(tmp_path_factory):
