@@ -70,8 +70,8 @@ test: venv $(TRAIN_DEPS)
 	HLWNET_CACHE_DIR=$(TEST_CACHE_DIR) $(PY) -m pytest $(PYTEST_ARGS) test
 
 demo: venv
-	rm -rf bags/demo
-	$(VENV)/bin/hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 5 --seed 1 --out bags/demo
+	$(VENV)/bin/hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 5 --seed 1 \
+		--out bags/demo --overwrite
 
 # Regenerate every shipped model from scratch (ATCNN first: the MSNN labels use it).
 models: venv train-venv

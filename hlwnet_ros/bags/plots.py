@@ -25,6 +25,8 @@ GIF_FRAMES = 60
 """Frames of the animation (evenly spaced over the run); keeps the GIF well under 1 MB."""
 GIF_FPS = 10
 DPI = 100
+PICTURES = ('throughput.png', 'association.png', 'room.png')
+"""The still pictures :func:`plot_all` writes (and ``run.gif``)."""
 
 
 def load(path, trial=0):
@@ -173,22 +175,34 @@ def animate(record, path, frames=GIF_FRAMES, fps=GIF_FPS):
     return Path(path)
 
 
-def plot_all(source, out_dir, gif=True, trial=0, frames=GIF_FRAMES):
+def plot_all(source, out_dir, gif=True, trial=0, frames=GIF_FRAMES, overwrite=False):
     """Write every picture of ``source`` (bag or trace) into ``out_dir``; returns the paths.
 
     Args:
         source: a bag folder, an ``.mcap`` file or an ``.npz`` trace.
-        out_dir: output folder (created).
+        out_dir: output folder (created); other files in it are left alone.
         gif: also write ``run.gif``.
         trial: which trial of a trace.
         frames: frames of the GIF.
+        overwrite: replace pictures of an earlier plot in ``out_dir``.
+
+    Raises:
+        ConfigError: a picture exists already (without ``overwrite``), or ``out_dir`` cannot
+            be written.
     """
     if not isinstance(frames, int) or not 2 <= frames <= 1000:
         raise ConfigError(f'--frames must be an integer in [2, 1000]; got {frames!r}')
+    from hlwnet_ros.output_folder import check_files_free
+    out = Path(out_dir)
+    names = list(PICTURES) + (['run.gif'] if gif else [])
+    check_files_free([out / n for n in names], overwrite=overwrite)  # before any work
     plt = _pyplot()
     record = load(source, trial)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f'--out {out_dir}: cannot write there ({exc.strerror or exc})') \
+            from None
     written = []
     for name, draw, size in (('throughput.png', plot_throughput, (7, 3.2)),
                              ('association.png', plot_association, (7.6, 4.2)),

@@ -29,7 +29,10 @@ def add_parser(subparsers):
                    help='simulated time (default: 1)')
     g.add_argument('--compose', action='store_true', help='all nodes in one process')
     g.add_argument('--out', metavar='DIR', default='bags/check_graph',
-                   help='folder for logs and summary (default: bags/check_graph)')
+                   help='folder for logs and summary, new or empty (default: '
+                        'bags/check_graph)')
+    g.add_argument('--overwrite', action='store_true',
+                   help='replace a previous check run in --out')
     g.add_argument('--json', metavar='OUT', help='also write the checks as JSON')
     g.set_defaults(func=run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
@@ -40,13 +43,14 @@ def run(args) -> int:
     from hlwnet_ros.cli.simulate import parse_options
     from hlwnet_ros.engine.run_config import RunConfig, policy_schedule
     from hlwnet_ros.graph.conformance import format_checks, run_check
-    from hlwnet_ros.graph.orchestrator import RunOptions, check_out_dir
+    from hlwnet_ros.graph.orchestrator import RunOptions
+    from hlwnet_ros.output_folder import check_run_folder
     interval = args.interval if policy_schedule(args.policy) == 'network' else None
     cfg = RunConfig(policy=args.policy, interval_s=interval, ues=args.ues,
                     duration_s=args.duration, seed=1, speed_mps=2.0,
                     policy_options=parse_options(args.options))
-    check_out_dir(args.out)
-    opts = RunOptions(out_dir=args.out, compose=args.compose, step_timeout_s=20.0)
+    check_run_folder(args.out, overwrite=args.overwrite)
+    opts = RunOptions(out_dir=args.out, overwrite=args.overwrite, compose=args.compose, step_timeout_s=20.0)
     code, checks = run_check(cfg, opts, log=lambda text: print(text, flush=True))
     print(format_checks(checks))
     if args.json:

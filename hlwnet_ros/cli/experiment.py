@@ -36,7 +36,9 @@ def add_parser(subparsers):
                               description=DESCRIPTION)
     p.add_argument('name', metavar='NAME', choices=NAMES + ('all', 'reproduction'),
                    help='experiment: ' + ', '.join(NAMES) + ', all, or reproduction')
-    p.add_argument('--out', required=True, metavar='DIR', help='output folder (created)')
+    p.add_argument('--out', required=True, metavar='DIR',
+                   help='output folder (created); a rerun reuses the finished trials of the '
+                        'trial cache (--cache-dir) and rewrites NAME.* in DIR from them')
     p.add_argument('--trials', type=int, metavar='K',
                    help='trials per point (default 50; gap-cdf: runs, default 200; runtime: '
                         'snapshots per UE count, default 20; not used by ablation)')

@@ -19,7 +19,10 @@ def add_parser(subparsers):
     p = subparsers.add_parser('plot', help='pictures of a run (bag or --trace file)',
                               description=DESCRIPTION)
     p.add_argument('path', metavar='PATH', help='bag folder, .mcap file, or .npz trace')
-    p.add_argument('--out', required=True, metavar='DIR', help='folder for the pictures')
+    p.add_argument('--out', required=True, metavar='DIR',
+                   help='folder for the pictures (refused when it holds them already)')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace the pictures of an earlier plot in --out')
     p.add_argument('--trial', type=int, default=0,
                    help='trial of a multi-trial trace to draw (default: 0)')
     p.add_argument('--frames', type=int, default=60,
@@ -32,6 +35,6 @@ def run(args) -> int:
     """Write the pictures; prints their paths."""
     from hlwnet_ros.bags.plots import plot_all
     for path in plot_all(args.path, args.out, gif=not args.no_gif, trial=args.trial,
-                         frames=args.frames):
+                         frames=args.frames, overwrite=args.overwrite):
         print(path)
     return 0

@@ -29,7 +29,8 @@ DESCRIPTION = (
     'condition information and ideal runtime lag it reproduces `hlwnet simulate` (same '
     'seed). --signalling-delay emulates a backhaul delay of each handover admission. '
     "Writes OUT/summary.json (the keys of `hlwnet simulate --json` plus a 'graph' section), "
-    'OUT/params.yaml and OUT/logs/*.log.')
+    'OUT/params.yaml, OUT/logs/*.log and the bag into a new or empty folder OUT '
+    '(--overwrite replaces a previous run there).')
 
 #: Flags shared with ``hlwnet simulate`` (same names, defaults and meaning).
 SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--ues',
@@ -87,7 +88,10 @@ def add_parser(subparsers):
                         'AP, e.g. 5ms or 5ms:2ms (jitter uniform +/-, seeded); a bare number '
                         'is ms; sim time in lockstep, wall time in realtime (default: 0)')
     p.add_argument('--out', metavar='DIR', default=None,
-                   help='output folder (default: bags/run_YYYYmmdd_HHMMSS)')
+                   help='output folder, new or empty (default: bags/run_YYYYmmdd_HHMMSS); '
+                        'a non-empty one is refused before anything is written')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace the whole previous run in --out (every file of it)')
     p.add_argument('--compose', action='store_true',
                    help='run every node in one process (like a component container)')
     p.add_argument('--discovery-timeout', type=float, default=120.0, metavar='S',
@@ -111,7 +115,8 @@ def build_config(args):
 def options_from(args):
     """The :class:`~hlwnet_ros.graph.orchestrator.RunOptions` of the parsed flags."""
     from hlwnet_ros.errors import ConfigError
-    from hlwnet_ros.graph.orchestrator import RunOptions, check_out_dir
+    from hlwnet_ros.graph.orchestrator import RunOptions
+    from hlwnet_ros.output_folder import check_run_folder
     for flag, value in (('--discovery-timeout', args.discovery_timeout),
                         ('--step-timeout', args.step_timeout),
                         ('--run-timeout', args.run_timeout)):
@@ -129,8 +134,8 @@ def options_from(args):
     from hlwnet_ros.nodes.signalling_delay import parse_signalling_delay
     delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
-    check_out_dir(out)
-    return RunOptions(out_dir=out, compose=args.compose, mode=mode, rtf=rtf,
+    check_run_folder(out, overwrite=args.overwrite)  # refused before anything is written
+    return RunOptions(out_dir=out, overwrite=args.overwrite, compose=args.compose, mode=mode, rtf=rtf,
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
                       step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)

@@ -132,7 +132,8 @@ def graph_record(cfg, delay_s: float, jitter_s: float, out: Path) -> dict:
     from hlwnet_ros.graph.inprocess import run_here
     from hlwnet_ros.graph.orchestrator import RunOptions
     start = time.process_time()
-    s = run_here(cfg, RunOptions(out_dir=str(out), compose=True, signalling_delay_s=delay_s,
+    s = run_here(cfg, RunOptions(out_dir=str(out), overwrite=True, compose=True,
+                                 signalling_delay_s=delay_s,
                                  signalling_jitter_s=jitter_s))
     shutil.rmtree(out, ignore_errors=True)  # the bag is not kept
     decisions = s['lb_executions_per_ue'] * cfg.ues

@@ -27,10 +27,8 @@ def run_here(cfg, opts: RunOptions) -> dict:
     """
     from hlwnet_ros.graph.compose import build_nodes
     from hlwnet_ros.nodes.process import run_nodes
-    out = Path(opts.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in (out / 'summary.json', out / 'room_sim.json'):
-        stale.unlink(missing_ok=True)
+    from hlwnet_ros.output_folder import claim_run_folder
+    out = claim_run_folder(opts.out_dir, overwrite=opts.overwrite)
     params_file = out / 'params.yaml'
     write_params(cfg, opts, params_file)
     _warm_map(cfg)

@@ -22,7 +22,6 @@ from typing import Optional
 
 import yaml
 
-from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.graph.compose import NO_RECORDER
 from hlwnet_ros.graph.contract import GraphShape, expectations
 from hlwnet_ros.graph.launcher import SINGLE_THREAD_ENV, NodeProcess, stop_all
@@ -42,6 +41,8 @@ class RunOptions:
     """How to run the graph (besides the :class:`RunConfig`)."""
 
     out_dir: str
+    overwrite: bool = False
+    """Replace a previous run in ``out_dir`` (else a non-empty folder is refused)."""
     compose: bool = False
     mode: str = 'lockstep'
     """``lockstep`` (the simulator waits for every node) or ``realtime`` (wall clock)."""
@@ -142,9 +143,9 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     if on_rclpy:  # refused before anything is written
         from hlwnet_ros.middleware.ros_env import check_participants
         check_participants(len(procs) + 1)
+    from hlwnet_ros.output_folder import claim_run_folder
+    claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)
-    for stale in [out / 'summary.json', out / 'room_sim.json', *log_dir.glob('*.log')]:
-        stale.unlink(missing_ok=True)
     write_params(cfg, opts, params_file)
     _warm_map(cfg)
     if on_rclpy:
@@ -391,9 +392,3 @@ def format_table(outcome: RunOutcome) -> str:
                          f"{e2e.get('p50', 0):.1f} ms wall, {sim.get('p50', 0):.1f} ms sim")
     return '\n'.join(lines)
 
-
-def check_out_dir(path: str) -> None:
-    """Raise ConfigError unless ``path`` can be the run's output folder."""
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ConfigError(f'--out {path} exists and is not a folder')
