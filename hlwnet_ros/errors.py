@@ -27,3 +27,13 @@ class BagError(HlwnetError):
     """A missing, corrupt or unreadable recording."""
 
     exit_code = 2
+
+
+class CorruptBagError(BagError):
+    """A bag whose bytes were altered: a CRC of it does not match.
+
+    A failed check rather than a usage error, so the CLI exits 1; ``hlwnet bag recover``
+    salvages the intact chunks.
+    """
+
+    exit_code = 1

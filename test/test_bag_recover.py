@@ -68,7 +68,7 @@ def test_a_truncated_file_keeps_every_complete_chunk(tmp_path, unfinished, fract
     folder = _damaged_bag(tmp_path, cut)
     with pytest.raises(BagError, match='recover'):
         BagReader(folder)
-    report = recover(folder)
+    report = recover(folder, in_place=True)
     assert report['status'] == 'recovered'
     seqs = _seqs(folder)
     assert seqs == list(range(1, len(seqs) + 1))  # a prefix: nothing lost in between
@@ -91,7 +91,7 @@ def test_a_corrupt_chunk_is_dropped_and_counted(tmp_path, unfinished):
         pos += 9 + length
     data[pos + 9 + length - 10] ^= 0xFF  # inside its compressed records
     folder = _damaged_bag(tmp_path, bytes(data))
-    report = recover(folder)
+    report = recover(folder, in_place=True)
     assert report['chunks_corrupt'] >= 1
     assert 0 < report['messages'] < 600
     assert len(set(_seqs(folder))) == report['messages']
@@ -103,11 +103,12 @@ def test_an_intact_bag_is_left_alone_and_metadata_can_be_rebuilt(tmp_path):
     rec.close()
     before = rec.mcap_path.read_bytes()
     assert recover(tmp_path / 'b')['status'] == 'intact'
+    assert not (tmp_path / 'b_recovered').exists()
     (tmp_path / 'b' / 'metadata.yaml').unlink()
-    report = recover(tmp_path / 'b')
+    report = recover(tmp_path / 'b', in_place=True)
     assert report['status'] == 'metadata_rebuilt' and report['messages'] == 10
     assert rec.mcap_path.read_bytes() == before
-    assert recover(tmp_path / 'b', force=True)['status'] == 'recovered'
+    assert recover(tmp_path / 'b', force=True, in_place=True)['status'] == 'recovered'
     with BagReader(tmp_path / 'b') as bag:
         assert bag.message_count == 10
 
@@ -130,7 +131,7 @@ def test_sigkill_then_recover_gives_a_valid_bag(tmp_path):
     assert proc.returncode == -signal.SIGKILL
     with pytest.raises(BagError, match='not finalised'):
         BagReader(tmp_path / 'run')
-    report = recover(tmp_path / 'run')
+    report = recover(tmp_path / 'run', in_place=True)
     assert report['status'] == 'recovered' and report['messages'] > 0
     foreign = _open_with_rosbags(tmp_path / 'run')
     header, summary, decoded, _ = _open_with_mcap(tmp_path / 'run' / 'run_0.mcap')

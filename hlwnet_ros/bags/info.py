@@ -12,9 +12,20 @@ from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.errors import BagError
 
 
-def bag_info(path) -> dict:
-    """Facts about the bag at ``path`` (folder or ``.mcap``) as a JSON-safe dict."""
+def bag_info(path, verify=False) -> dict:
+    """Facts about the bag at ``path`` (folder or ``.mcap``) as a JSON-safe dict.
+
+    Args:
+        path: the bag folder or its ``.mcap`` file.
+        verify: also decompress every chunk and check its CRC, and read every message.
+
+    Raises:
+        CorruptBagError: a CRC does not match (the damaged chunk is named).
+    """
     with BagReader(path) as bag:
+        integrity_check = bag.integrity
+        if verify:
+            integrity_check = verify_bag(bag)
         summary = bag.summary
         topics = bag.topics()
         compressions = sorted({c.compression or 'none' for c in summary.chunk_indexes})
@@ -33,12 +44,49 @@ def bag_info(path) -> dict:
             'compression': compressions,
             'topics': [{'name': t.name, 'type': t.type, 'count': t.count,
                         'serialization_format': 'cdr'} for t in topics],
+            'integrity': integrity_check.describe(),
+            'verified': bool(verify),
         }
+    info['metadata_problem'] = metadata_problem(info['path'], info['files'][0])
     stored = layout.summary_path(info['path'])
     info['summary_file'] = str(stored) if stored else None
     info['summary_count_differences'] = (count_differences(info, stored) if stored
                                          else None)
     return info
+
+
+def metadata_problem(folder, mcap_name):
+    """Why ``metadata.yaml`` does not describe the bag's MCAP file, or None."""
+    from hlwnet_ros.bags import metadata
+    try:
+        listed = metadata.read(folder).get('relative_file_paths')
+    except BagError as exc:
+        return 'unreadable' if 'not found' not in str(exc) else 'missing'
+    if listed != [mcap_name]:
+        return f'lists {listed!r}, not {mcap_name}'
+    return None
+
+
+def verify_bag(bag):
+    """Every chunk's CRC, then every message read back against the summary's counts.
+
+    Raises:
+        CorruptBagError: a chunk's CRC fails, or the messages read differ from the counts.
+    """
+    from hlwnet_ros.bags import integrity
+    from hlwnet_ros.bags.reader import corrupt_error
+    check = integrity.find_damage(bag.mcap_path, every_chunk=True)
+    if check.damage:
+        raise corrupt_error(bag.mcap_path, bag.folder, check.damage)
+    read = {}
+    for topic, _, _, _ in bag.raw_messages(order='file'):
+        read[topic] = read.get(topic, 0) + 1
+    counted = {t.name: t.count for t in bag.topics() if t.count}
+    if read != counted:
+        raise corrupt_error(bag.mcap_path, bag.folder, [integrity.Damage(
+            'message index', f'{sum(read.values())} messages read, the summary counts '
+                             f'{sum(counted.values())}')])
+    return check
 
 
 def count_differences(info, summary_path):
@@ -87,6 +135,8 @@ def format_info(info) -> str:
         f'Start:             {_stamp(info["start_ns"])}',
         f'End:               {_stamp(info["end_ns"])}',
         f'Messages:          {info["messages"]}',
+        f'Integrity:         {"verified: " if info.get("verified") else ""}'
+        f'{info.get("integrity", "not checked")}',
     ]
     width = max((len(t['name']) for t in info['topics']), default=0)
     tw = max((len(t['type']) for t in info['topics']), default=0)
@@ -95,6 +145,9 @@ def format_info(info) -> str:
         lines.append(f'{head}Topic: {t["name"]:<{width}} | Type: {t["type"]:<{tw}} | '
                      f'Count: {t["count"]} | Serialization Format: cdr')
     lines.append(f'Topics:            {len(info["topics"])}')
+    if info.get('metadata_problem'):
+        lines.append(f'metadata.yaml:     {info["metadata_problem"]} (the MCAP file was read; '
+                     f'`hlwnet bag recover` rebuilds it)')
     diffs = info.get('summary_count_differences')
     if info.get('summary_file') is None:
         lines.append('summary.json:      none beside the bag')

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from hlwnet_ros.bags.metadata import METADATA_FILE, TOP_KEY
+from hlwnet_ros.bags.metadata import METADATA_FILE, TOP_KEY, load_yaml
 from hlwnet_ros.errors import BagError, ConfigError
 
 SUMMARY_FILE = 'summary.json'
@@ -51,11 +51,20 @@ def prepare_folder(path, overwrite=False) -> Path:
     return folder
 
 
-def resolve(path):
+def resolve(path, trust_metadata=True):
     """``(bag folder, MCAP file)`` of a bag given as its folder or its ``.mcap`` file.
 
+    The file is the one ``metadata.yaml`` lists, else the folder's first ``.mcap`` file.
+    A listed path that leads out of the folder (``../other/x.mcap``, an absolute path, a
+    link) is never followed.
+
+    Args:
+        path: the bag folder or its ``.mcap`` file.
+        trust_metadata: refuse a folder whose ``metadata.yaml`` lists such a path (the
+            readers); ``False`` ignores the listing (``bag recover``, which rebuilds it).
+
     Raises:
-        BagError: nothing bag-like at ``path``.
+        BagError: nothing bag-like at ``path``, or a listed path outside the folder.
     """
     path = Path(path)
     if path.is_file() and path.suffix == '.mcap':
@@ -64,23 +73,40 @@ def resolve(path):
         raise BagError(f'no bag at {path}: expected a folder with metadata.yaml and an '
                        '.mcap file, or an .mcap file')
     listed = _listed_file(path)
-    if listed is not None and listed.is_file():
-        return path, listed
-    found = sorted(path.glob('*.mcap'))
+    if listed is not None:
+        inside = _inside(path, listed)
+        if inside is None and trust_metadata:
+            raise BagError(f'{path / METADATA_FILE} lists {listed}, outside the bag folder; '
+                           f'refusing it (`hlwnet bag recover {path}` rebuilds the metadata)')
+        if inside is not None and inside.is_file():
+            return path, inside
+    found = sorted(p for p in path.glob('*.mcap') if p.is_file() and not p.is_symlink())
     if not found:
         raise BagError(f'no .mcap file in {path}')
     return path, found[0]
 
 
+def _inside(folder, relative):
+    """``folder / relative`` when it stays inside ``folder`` (links resolved), else None."""
+    if Path(relative).is_absolute():
+        return None
+    candidate = folder / relative
+    if candidate.resolve().parent != folder.resolve():
+        return None
+    return candidate
+
+
 def _listed_file(folder):
+    """The first of ``relative_file_paths`` in ``metadata.yaml`` (a str), or None."""
     meta = folder / METADATA_FILE
     if not meta.is_file():
         return None
     try:
-        info = yaml.safe_load(meta.read_text())[TOP_KEY]
-        return folder / info['relative_file_paths'][0]
-    except (yaml.YAMLError, TypeError, KeyError, IndexError):
+        info = load_yaml(meta.read_text(encoding='utf-8'))[TOP_KEY]
+        listed = info['relative_file_paths'][0]
+    except (yaml.YAMLError, UnicodeDecodeError, TypeError, KeyError, IndexError):
         return None
+    return listed if isinstance(listed, str) and listed else None
 
 
 def summary_path(folder):

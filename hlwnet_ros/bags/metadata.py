@@ -62,6 +62,14 @@ def profiles_yaml(profiles) -> str:
     return yaml.safe_dump(list(profiles), sort_keys=False).rstrip('\n')
 
 
+def load_yaml(text):
+    """``yaml.safe_load``, with libyaml where available.
+
+    A bag's metadata.yaml is ~30 KB of nested mappings: 0.2 s in pure Python.
+    """
+    return yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+
+
 def parse_profiles(text):
     """Profiles from a channel's ``offered_qos_profiles`` text ([] when absent or bad)."""
     return copy.deepcopy(_parse_profiles(text))
@@ -134,9 +142,13 @@ def read(folder) -> dict:
     """The ``rosbag2_bagfile_information`` mapping of a bag folder."""
     path = Path(folder) / METADATA_FILE
     try:
-        doc = yaml.safe_load(path.read_text())
-        return doc[TOP_KEY]
+        doc = load_yaml(path.read_text(encoding='utf-8'))
+        info = doc[TOP_KEY]
     except FileNotFoundError:
         raise BagError(f'{path} not found') from None
-    except (yaml.YAMLError, TypeError, KeyError) as exc:
-        raise BagError(f'{path} is not rosbag2 metadata: {exc}') from None
+    except (yaml.YAMLError, UnicodeDecodeError, TypeError, KeyError) as exc:
+        # the error's class only: its text may quote the file's (arbitrary) bytes
+        raise BagError(f'{path} is not rosbag2 metadata ({type(exc).__name__})') from None
+    if not isinstance(info, dict):
+        raise BagError(f'{path} is not rosbag2 metadata ({TOP_KEY} is not a mapping)')
+    return info

@@ -196,8 +196,8 @@ def plot_all(source, out_dir, gif=True, trial=0, frames=GIF_FRAMES, overwrite=Fa
     out = Path(out_dir)
     names = list(PICTURES) + (['run.gif'] if gif else [])
     check_files_free([out / n for n in names], overwrite=overwrite)  # before any work
+    record = load(source, trial)  # a bad source fails before matplotlib is imported
     plt = _pyplot()
-    record = load(source, trial)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

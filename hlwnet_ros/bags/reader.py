@@ -8,8 +8,16 @@ own schema.
 
 from dataclasses import dataclass
 
-from hlwnet_ros.bags import layout, metadata, schemas
-from hlwnet_ros.errors import BagError
+from hlwnet_ros.bags import integrity, layout, metadata, schemas
+from hlwnet_ros.errors import BagError, CorruptBagError
+
+
+def corrupt_error(mcap_path, folder, damage) -> CorruptBagError:
+    """The error of a bag whose CRCs do not hold, naming each damaged part."""
+    parts = '; '.join(str(d) for d in damage[:5])
+    more = f' (+{len(damage) - 5} more)' if len(damage) > 5 else ''
+    return CorruptBagError(f'{mcap_path} is corrupt: {parts}{more}; `hlwnet bag recover '
+                           f'{folder}` salvages the intact chunks into a new bag beside it')
 
 
 def _ends_with_magic(fh) -> bool:
@@ -41,7 +49,10 @@ class TopicInfo:
 class BagReader:
     """An open bag (folder or ``.mcap`` file); use as a context manager.
 
+    The file's CRCs are checked on open (:mod:`.integrity`).
+
     Raises:
+        CorruptBagError: a CRC does not match (the damaged chunk is named).
         BagError: no bag there, or the MCAP file has no summary (not finalised: run
             ``hlwnet bag recover``).
     """
@@ -59,6 +70,11 @@ class BagReader:
             self._file.close()
             raise BagError(f'{self.mcap_path} was not finalised (the recorder was killed?); '
                            f'run `hlwnet bag recover {self.folder}`')
+        self.integrity = integrity.find_damage(self.mcap_path)
+        """The :class:`~.integrity.Check` of the file, made on open."""
+        if self.integrity.damage:
+            self._file.close()
+            raise corrupt_error(self.mcap_path, self.folder, self.integrity.damage)
         try:
             self._reader = make_reader(self._file)
             self.header = self._reader.get_header()
@@ -148,13 +164,22 @@ class BagReader:
         it = self._reader.iter_messages(topics=None if wanted is None else list(wanted),
                                         log_time_order=False)
         rows = ((ch.topic, types.get(ch.topic, ''), msg.log_time, msg.data)
-                for _, ch, msg in it)
+                for _, ch, msg in self._checked(it))
         if order == 'file':
             yield from rows
             return
         if order != 'log_time':
             raise ValueError(f"order must be 'log_time' or 'file', got {order!r}")
         yield from sorted(rows, key=lambda row: row[2])
+
+    def _checked(self, it):
+        """``it``, with a failure of the file under it (changed since the open) a BagError."""
+        try:
+            yield from it
+        except Exception as exc:  # noqa: BLE001 - only the mcap reader runs in here
+            raise CorruptBagError(f'{self.mcap_path} could not be read ({type(exc).__name__}: '
+                                  f'{exc}); check it with `hlwnet bag info --verify '
+                                  f'{self.folder}`') from None
 
     def decode(self, typename, data):
         """Decode ``data`` of bag type ``typename`` (registry class or mcap_ros2 object)."""

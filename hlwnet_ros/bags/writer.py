@@ -103,7 +103,6 @@ class BagRecorder:
 
     def __init__(self, path, registry=None, *, compression='zstd', chunk_size=CHUNK_SIZE,
                  flush_interval_s=FLUSH_INTERVAL_S, overwrite=False, custom_data=None):
-        from mcap.writer import Writer
         if compression not in COMPRESSIONS:
             raise ConfigError(f'bag compression must be one of {", ".join(COMPRESSIONS)}; '
                               f'got {compression!r}')
@@ -121,8 +120,7 @@ class BagRecorder:
         self.loss = SeqTracker(registry)
         """Sequence-gap accounting of everything written (:class:`~.loss.SeqTracker`)."""
         self._file = open(self.mcap_path, 'wb')
-        self._writer = Writer(self._file, chunk_size=int(chunk_size),
-                              compression=_compression_type(compression))
+        self._writer = mcap_writer(self._file, compression, chunk_size=int(chunk_size))
         self._writer.start(profile=PROFILE, library=_library())
         self._topics, self._schemas, self._counts = {}, {}, {}
         self._pending = []
@@ -340,6 +338,17 @@ class BagRecorder:
     def __exit__(self, *exc):
         self.close()
         return False
+
+
+def mcap_writer(stream, compression='zstd', **options):
+    """An ``mcap`` writer with every CRC on: per chunk, the data section and the summary.
+
+    ``mcap`` leaves the data-section CRC at 0 unless asked; :mod:`.integrity` checks all
+    three on every read.
+    """
+    from mcap.writer import Writer
+    return Writer(stream, compression=_compression_type(compression), enable_crcs=True,
+                  enable_data_crcs=True, **options)
 
 
 def _compression_type(name):

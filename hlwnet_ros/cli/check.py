@@ -50,7 +50,8 @@ def run(args) -> int:
                     duration_s=args.duration, seed=1, speed_mps=2.0,
                     policy_options=parse_options(args.options))
     check_run_folder(args.out, overwrite=args.overwrite)
-    opts = RunOptions(out_dir=args.out, overwrite=args.overwrite, compose=args.compose, step_timeout_s=20.0)
+    opts = RunOptions(out_dir=args.out, overwrite=args.overwrite, compose=args.compose,
+                      step_timeout_s=20.0)
     code, checks = run_check(cfg, opts, log=lambda text: print(text, flush=True))
     print(format_checks(checks))
     if args.json:

@@ -135,7 +135,8 @@ def options_from(args):
     delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
     check_run_folder(out, overwrite=args.overwrite)  # refused before anything is written
-    return RunOptions(out_dir=out, overwrite=args.overwrite, compose=args.compose, mode=mode, rtf=rtf,
+    return RunOptions(out_dir=out, overwrite=args.overwrite, compose=args.compose, mode=mode,
+                      rtf=rtf,
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
                       step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)

@@ -391,4 +391,3 @@ def format_table(outcome: RunOutcome) -> str:
                          f"(+/- {g['signalling_jitter_ms']:g}); handover end-to-end p50 "
                          f"{e2e.get('p50', 0):.1f} ms wall, {sim.get('p50', 0):.1f} ms sim")
     return '\n'.join(lines)
-
