@@ -83,7 +83,7 @@ def test_run_flags_for_realtime_and_the_delay(tmp_path):
 
 
 @pytest.mark.parametrize('argv, message', [
-    (['--mode', 'realtime', '--rtf', '0'], '--rtf must be a finite number > 0'),
+    (['--mode', 'realtime', '--rtf', '0'], r'--rtf must be in \[0.001, 1000\]'),
     (['--mode', 'realtime', '--rtf', '-1'], '--rtf must be'),
     (['--rtf', '2'], '--rtf applies to --mode realtime only'),
     (['--mode', 'realtime', '--runtime-lag', 'measured'], '--runtime-lag measured'),

@@ -46,7 +46,7 @@ def test_yaml_file_with_base_and_overrides(tmp_path):
 
 
 @pytest.mark.parametrize('text, needle', [
-    ('wall_reflectivity: [1, 2', 'cannot read scenario file'),
+    ('wall_reflectivity: [1, 2', 'is not valid YAML at line 1'),
     ('- just\n- a list\n', 'must hold a mapping'),
     ('no_such_field: 1\n', 'no_such_field'),
     ('base: nowhere\n', 'unknown base preset'),

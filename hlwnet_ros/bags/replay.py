@@ -57,6 +57,16 @@ class Replayer:
         from hlwnet_ros.middleware import Node
         return Node('hlwnet_replay', argv=[])
 
+    def _check_topics(self, bag):
+        """Refuse ``--topics`` the bag does not hold (a typo would replay nothing)."""
+        if self.topics is None:
+            return
+        unknown = sorted(set(self.topics) - set(bag.topic_types()))
+        if unknown:
+            raise ConfigError(f'--topics: {", ".join(unknown)} not in {bag.folder} (it has '
+                              f'{len(bag.topic_types())} topics; see `hlwnet bag info '
+                              f'{bag.folder}`)')
+
     def _publishers(self, node, bag):
         reg = bag.registry
         pubs = {}
@@ -71,8 +81,9 @@ class Replayer:
     def run(self) -> dict:
         """Replay the bag once; returns ``{'messages', 'wall_s', 'sim_s', 'published'}``."""
         import hlwnet_ros.middleware as mw
-        node = self._node or self._make_node()
         with BagReader(self.path) as bag:
+            self._check_topics(bag)  # before a DDS participant exists
+            node = self._node or self._make_node()
             pubs = self._publishers(node, bag)
             clock = None
             if CLOCK_TOPIC not in bag.topic_types():

@@ -15,7 +15,7 @@ longer fit a 2 MB L2 cache and the call becomes memory-bound; at 50 UEs they do.
 
 import numpy as np
 
-from hlwnet_ros.bench.timing import measure, row
+from hlwnet_ros.bench.timing import have_torch, measure, row
 
 N_UES = 100
 HALF_UES = 50
@@ -36,7 +36,6 @@ def run(quick: bool = False) -> list:
     """Time numpy and torch ATCNN inference; returns the benchmark rows."""
     from threadpoolctl import threadpool_limits
 
-    from hlwnet_ros.learning import atcnn_torch
     from hlwnet_ros.learning.atcnn_inference import AtcnnModel
     from hlwnet_ros.learning.model_files import load_model
     from hlwnet_ros.scenario import load_scenario
@@ -47,25 +46,36 @@ def run(quick: bool = False) -> list:
     sinr, rates = snapshot(sc)
     target = N_UES // 2
     repeats = 20 if quick else 300
+    with threadpool_limits(THREADS):
+        single = measure(lambda: model.decide_one(sinr, rates, target), repeats=repeats)
+        batched = measure(lambda: model.decide_all(sinr, rates), repeats=repeats // 3)
+        sinr50, rates50 = snapshot(sc, HALF_UES)
+        single50 = measure(lambda: model.decide_one(sinr50, rates50, HALF_UES // 2),
+                           repeats=repeats)
+    rows = [row('atcnn-single', N_UES, single, threads=THREADS, unit='us per decision'),
+            row('atcnn-single', HALF_UES, single50, threads=THREADS, unit='us per decision'),
+            row('atcnn-batched', N_UES, per_ue(batched), threads=THREADS,
+                unit='us per UE', total_us=batched['median_us'])]
+    if have_torch('atcnn'):
+        single_t, batched_t = _torch_rows(arrays, sinr, rates, target, repeats)
+        rows = rows[:2] + [single_t, rows[2], batched_t]  # each torch row after its numpy one
+    return rows
+
+
+def _torch_rows(arrays, sinr, rates, target, repeats) -> list:
+    """``atcnn-single-torch`` and ``atcnn-batched-torch`` (the reference implementation)."""
+    from threadpoolctl import threadpool_limits
+    from hlwnet_ros.learning import atcnn_torch
     torch_fns = atcnn_torch.torch_decision_fns(arrays, sinr, rates, target)
     old = atcnn_torch.set_threads(THREADS)
     try:
         with threadpool_limits(THREADS):
-            single = measure(lambda: model.decide_one(sinr, rates, target), repeats=repeats)
             single_t = measure(torch_fns['single'], repeats=repeats)
-            batched = measure(lambda: model.decide_all(sinr, rates), repeats=repeats // 3)
             batched_t = measure(torch_fns['batched'], repeats=repeats // 3)
-            sinr50, rates50 = snapshot(sc, HALF_UES)
-            single50 = measure(lambda: model.decide_one(sinr50, rates50, HALF_UES // 2),
-                               repeats=repeats)
     finally:
         atcnn_torch.set_threads(old)
-    return [row('atcnn-single', N_UES, single, threads=THREADS, unit='us per decision'),
-            row('atcnn-single', HALF_UES, single50, threads=THREADS, unit='us per decision'),
-            row('atcnn-single-torch', N_UES, single_t, threads=THREADS,
+    return [row('atcnn-single-torch', N_UES, single_t, threads=THREADS,
                 unit='us per decision'),
-            row('atcnn-batched', N_UES, per_ue(batched), threads=THREADS,
-                unit='us per UE', total_us=batched['median_us']),
             row('atcnn-batched-torch', N_UES, per_ue(batched_t), threads=THREADS,
                 unit='us per UE', total_us=batched_t['median_us'])]
 

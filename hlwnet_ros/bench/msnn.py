@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 
-from hlwnet_ros.bench.timing import measure, row
+from hlwnet_ros.bench.timing import have_torch, measure, row
 
 BATCH_UES = 100
 RUN_UES = 50
@@ -105,7 +105,9 @@ def run(quick: bool = False) -> list:
     """All MSNN rows (shipped ``paper`` Type-I model; its weights do not change speed)."""
     from hlwnet_ros.learning.msnn_inference import MsnnSet
     model = MsnnSet.load('paper').models[1]
-    rows = _numpy_rows(model, quick) + _torch_rows(model, quick)
+    rows = _numpy_rows(model, quick)
+    if have_torch('msnn'):
+        rows += _torch_rows(model, quick)
     try:
         rows += _engine_row(quick)
     except ImportError as exc:  # the engine is optional for the inference rows

@@ -31,3 +31,20 @@ def row(name: str, ues: int, timing: dict, **extra) -> dict:
     out.update(timing)
     out.update(extra)
     return out
+
+
+def have_torch(target: str) -> bool:
+    """Whether torch imports; if not, say on stderr that ``target``'s torch rows are skipped.
+
+    torch is a training dependency only (``requirements-train.txt``; ``make demo``'s venv has
+    none): the rows that time the torch reference are skipped there, the rest still run.
+    """
+    try:
+        import torch  # noqa: F401 - the import is the check
+    except ImportError:
+        import sys
+        print(f'hlwnet bench {target}: torch is not installed, so the *-torch reference rows '
+              'are skipped (`pip install -r requirements-train.txt` adds them)',
+              file=sys.stderr)
+        return False
+    return True

@@ -14,7 +14,6 @@ was lost; ``<out>/summary.json`` says which).
 """
 
 import argparse
-import math
 import time
 
 DESCRIPTION = (
@@ -37,6 +36,12 @@ SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--
                 '--speed', '--mobility', '--duration', '--seed', '--condition-info',
                 '--runtime-lag', '--msnn-criterion')
 DEFAULT_UES = 20
+MAX_WAIT_S = 3600.0
+"""Upper bound of --discovery-timeout and --step-timeout (a finite wait the nodes can arm)."""
+MAX_RUN_S = 7 * 86400.0
+"""Upper bound of --run-timeout."""
+MIN_RTF, MAX_RTF = 1e-3, 1e3
+"""Bounds of --rtf: a 10 ms step paced over 10 s at the slowest, 10 us at the fastest."""
 
 
 def add_scenario_flags(p, ues_default: int) -> None:
@@ -81,8 +86,8 @@ def add_parser(subparsers):
                         'wall clock paces the steps and decisions take effect when their '
                         'messages arrive')
     p.add_argument('--rtf', type=float, default=None, metavar='R',
-                   help='realtime: target real-time factor, sim seconds per wall second '
-                        '(default: 1)')
+                   help='realtime: target real-time factor, sim seconds per wall second, '
+                        'in [0.001, 1000] (default: 1)')
     p.add_argument('--signalling-delay', default=None, metavar='DELAY[:JITTER]',
                    help='emulated backhaul delay of each handover admission at the target '
                         'AP, e.g. 5ms or 5ms:2ms (jitter uniform +/-, seeded); a bare number '
@@ -98,7 +103,7 @@ def add_parser(subparsers):
                    help='seconds to wait for every node and endpoint (default: 120)')
     p.add_argument('--step-timeout', type=float, default=30.0, metavar='S',
                    help='seconds a node may miss a lockstep phase before it is declared '
-                        'lost (default: 30)')
+                        'lost, at most 3600 (default: 30)')
     p.add_argument('--run-timeout', type=float, default=None, metavar='S',
                    help='wall-clock limit of the run after discovery (default: 120 s + '
                         '0.5 s per step)')
@@ -117,17 +122,19 @@ def options_from(args):
     from hlwnet_ros.errors import ConfigError
     from hlwnet_ros.graph.orchestrator import RunOptions
     from hlwnet_ros.output_folder import check_run_folder
-    for flag, value in (('--discovery-timeout', args.discovery_timeout),
-                        ('--step-timeout', args.step_timeout),
-                        ('--run-timeout', args.run_timeout)):
+    for flag, value, most in (('--discovery-timeout', args.discovery_timeout, MAX_WAIT_S),
+                              ('--step-timeout', args.step_timeout, MAX_WAIT_S),
+                              ('--run-timeout', args.run_timeout, MAX_RUN_S)):
         if value is not None and not value > 0:
             raise ConfigError(f'{flag} must be > 0 seconds; got {value}')
+        if value is not None and not value <= most:  # inf and nan too
+            raise ConfigError(f'{flag} must be at most {most:g} seconds; got {value}')
     mode, rtf = getattr(args, 'mode', 'lockstep'), getattr(args, 'rtf', None)
     if rtf is not None and mode != 'realtime':
         raise ConfigError('--rtf applies to --mode realtime only')
     rtf = 1.0 if rtf is None else rtf
-    if not (rtf > 0 and math.isfinite(rtf)):
-        raise ConfigError(f'--rtf must be a finite number > 0; got {rtf}')
+    if not MIN_RTF <= rtf <= MAX_RTF:  # nan fails too
+        raise ConfigError(f'--rtf must be in [{MIN_RTF:g}, {MAX_RTF:g}]; got {rtf}')
     if mode == 'realtime' and args.runtime_lag != 'ideal':
         raise ConfigError(f'--runtime-lag {args.runtime_lag}: in --mode realtime the '
                           "decisions' runtime delays them for real; leave --runtime-lag ideal")

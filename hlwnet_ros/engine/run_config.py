@@ -79,6 +79,8 @@ class RunConfig:
                               f'({self.scenario.step_s} s)')
         _check_mobility(self.mobility)
         self._check_interval(policy_schedule(self.policy))
+        from hlwnet_ros.policies.registry import check_options
+        check_options(self.policy, self.policy_options)
 
     def _check_interval(self, schedule: str) -> None:
         if schedule == 'user':

@@ -140,9 +140,8 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     import hlwnet_ros.middleware as mw
     on_rclpy = mw.backend_name() == 'rclpy'
     procs = plan_processes(cfg, opts, params_file, log_dir)  # nothing started or written
-    if on_rclpy:  # refused before anything is written
-        from hlwnet_ros.middleware.ros_env import check_participants
-        check_participants(len(procs) + 1)
+    from hlwnet_ros.graph.capacity import check_capacity  # refused before anything is written
+    check_capacity([p.executable for p in procs], mw.backend_name())
     from hlwnet_ros.output_folder import claim_run_folder
     claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)

@@ -34,6 +34,32 @@ POLICIES = {
 }
 
 
+#: name -> the ``--option`` keys the policy reads (``PolicyContext.options``); a key it
+#: does not read is refused (a typo would otherwise be ignored silently). A test checks
+#: these against the keys each policy module and the graph's deciders look up.
+POLICY_OPTIONS = {
+    'sss': (), 'sss-ttt': (), 'gt': (),
+    'atcnn': ('atcnn_model',),
+    'atcnn-lr': ('atcnn_model',),
+    'ms-atcnn': ('atcnn_model', 'msnn_criterion', 'msnn_models'),
+    'rnn-atcnn': ('atcnn_model', 'rnn_carry_hidden', 'rnn_model'),
+}
+
+
+def check_options(name: str, options) -> None:
+    """Refuse option keys that policy ``name`` does not read.
+
+    Raises:
+        ConfigError: an unknown key (the message lists the policy's keys).
+    """
+    known = POLICY_OPTIONS.get(name, ())
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        takes = f'its options: {", ".join(known)}' if known else 'it takes none'
+        raise ConfigError(f'--option {", ".join(unknown)}: not an option of policy {name!r} '
+                          f'({takes})')
+
+
 def policy_names() -> list:
     """Registered policy names, sorted."""
     return sorted(POLICIES)

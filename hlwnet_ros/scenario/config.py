@@ -216,11 +216,27 @@ class Scenario:
         if self.rate_min_mbps > self.rate_max_mbps:
             raise ConfigError(f'rate_min_mbps ({self.rate_min_mbps}) must not exceed '
                               f'rate_max_mbps ({self.rate_max_mbps})')
+        self._check_inside_the_room()
         span = (self.lifi_grid - 1) * self.lifi_spacing_m
         if span > min(self.room_length_m, self.room_width_m):
             raise ConfigError(f'lifi_grid x lifi_spacing_m spans {span:g} m, more than the room '
                               f'(room_length_m {self.room_length_m:g} m x room_width_m '
                               f'{self.room_width_m:g} m)')
+
+    def _check_inside_the_room(self):
+        """The WiFi AP, the LiFi ceiling and the UEs' plane lie in the room (walls included)."""
+        for name, value, bound in (('wifi_x_m', self.wifi_x_m, 'room_length_m'),
+                                   ('wifi_y_m', self.wifi_y_m, 'room_width_m'),
+                                   ('wifi_height_m', self.wifi_height_m, 'room_height_m'),
+                                   ('lifi_height_m', self.lifi_height_m, 'room_height_m'),
+                                   ('ue_height_m', self.ue_height_m, 'room_height_m')):
+            if value > getattr(self, bound):
+                raise ConfigError(f'{name} = {value:g} m puts it outside the room ({bound} '
+                                  f'{getattr(self, bound):g} m)')
+        if self.ue_height_m >= self.lifi_height_m:
+            raise ConfigError(f'ue_height_m ({self.ue_height_m:g} m) must be below '
+                              f'lifi_height_m ({self.lifi_height_m:g} m): the LiFi APs '
+                              'shine down onto the UEs')
 
     # --- derived quantities ---------------------------------------------------------
     @property

@@ -34,6 +34,51 @@ _TYPE_ERROR_STARTS = ('must be a number', 'must be finite', 'must be an integer'
                       'must be a string')
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a mapping with the same key twice.
+
+    PyYAML keeps the last value of a repeated key; in a scenario file that hides a typo'd
+    or pasted-over setting, so it is an error here.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        """The mapping of ``node``; ConfigError on a repeated key."""
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ConfigError(f'key {key!r} appears twice (line '
+                                  f'{key_node.start_mark.line + 1})')
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml_file(path, what='file'):
+    """The YAML document of ``path`` (safe tags only, no repeated keys).
+
+    Errors say where in the file the problem is but never quote the file: a binary or
+    private file given by mistake is not echoed to the terminal.
+
+    Raises:
+        ConfigError: unreadable, not UTF-8 text, not YAML, or a key repeated.
+    """
+    try:
+        with open(path, encoding='utf-8') as fh:
+            return yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+    except OSError as exc:
+        raise ConfigError(f'cannot read {what} {path}: {exc.strerror or exc}') from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'{what} {path} is not UTF-8 text (byte {exc.start}); expected '
+                          'YAML') from None
+    except ConfigError as exc:
+        raise ConfigError(f'{what} {path}: {exc}') from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(exc, 'problem', None) or type(exc).__name__
+        raise ConfigError(f'{what} {path} is not valid YAML{where}: {problem}') from None
+
+
 def _typed(name: str, value):
     """``value`` for field ``name``, an int widened to float for float fields.
 
@@ -100,11 +145,7 @@ def load_scenario(name_or_file: str = 'ji2024', overrides=None) -> Scenario:
     if name_or_file in PRESETS:
         base, values = PRESETS[name_or_file], {}
     elif os.path.isfile(name_or_file):
-        try:
-            with open(name_or_file, encoding='utf-8') as fh:
-                values = yaml.safe_load(fh)
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f'cannot read scenario file {name_or_file}: {exc}') from None
+        values = read_yaml_file(name_or_file, 'scenario file')
         if values is None:
             values = {}
         if not isinstance(values, dict):
