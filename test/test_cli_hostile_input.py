@@ -126,7 +126,7 @@ def test_replay_of_a_topic_the_bag_lacks(tmp_path, capsys):
 def test_bench_without_torch_skips_the_torch_rows(monkeypatch, capsys):
     """As in `make demo`'s venv: torch is absent, the numpy rows still run."""
     monkeypatch.setitem(sys.modules, 'torch', None)  # `import torch` raises ImportError
-    from hlwnet_ros.bench import atcnn, msnn
+    from hlwnet_ros.bench import msnn
     monkeypatch.setattr(msnn, '_engine_row', lambda quick: [])  # a 10 s run: not the point
     assert main(['bench', 'atcnn', 'msnn', '--quick']) == 0
     out, err = capsys.readouterr()
