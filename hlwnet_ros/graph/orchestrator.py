@@ -255,7 +255,11 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
     deadline = time.monotonic() + limit
     last_rss = 0.0
+    sim = next((p for p in procs if p.name == topics.SIM_NODE), None)
     while any(p.alive for p in procs if p.name in finishers):
+        if sim is not None and sim.returncode not in (None, 0):
+            timings['sim_lost'] = sim.returncode  # nothing steps on: stop at once
+            return None
         timings['cpu_at_end'] = _cpu(procs)  # the last reading while everyone lived
         if time.monotonic() > deadline:
             return f'the run did not finish within {limit:g} s'
@@ -305,6 +309,13 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
     graph['middleware'] = _middleware()
     graph['signalling_delay_ms'] = opts.signalling_delay_s * 1e3
     graph['signalling_jitter_ms'] = opts.signalling_jitter_s * 1e3
+    if 'sim_lost' in timings and not problem:
+        from hlwnet_ros.graph import simulator_lost
+        reason = (f'{topics.SIM_NODE} exited with code {timings["sim_lost"]} after '
+                  f'{timings.get("run_s", 0.0):.1f} s of the run; no metrics')
+        summary = simulator_lost.incomplete_summary(cfg, reason,
+                                                    simulator_lost.bag_counts(out))
+        graph['nodes_lost'] = [topics.SIM_NODE]
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'
         return RunOutcome(EXIT_FAILED, summary, message, procs)
@@ -367,7 +378,9 @@ def format_table(outcome: RunOutcome) -> str:
         lines.append(f'{kind:<18} {len(procs):>5} {",".join(codes):<16} '
                      f'{max(rss) if rss else float("nan"):>12.1f}')
     s = outcome.summary
-    if s is not None:
+    if s is not None and s.get('throughput_mbps') is None:  # incomplete: no metrics
+        lines += ['', f"no metrics: {'; '.join(s.get('graph', {}).get('missing', []))}"]
+    elif s is not None:
         from hlwnet_ros.cli.simulate import format_summary
         g = s.get('graph', {})
         lines += ['', format_summary(s)]
