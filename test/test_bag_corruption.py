@@ -20,7 +20,7 @@ from hlwnet_ros.bags.engine_bag import record_engine_run
 from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.cli.main import main
 from hlwnet_ros.engine.run_config import RunConfig
-from hlwnet_ros.errors import BagError, CorruptBagError
+from hlwnet_ros.errors import CorruptBagError
 
 CFG = RunConfig(policy='atcnn', interval_s=0.1, ues=3, duration_s=0.3, seed=0, speed_mps=5.0)
 TOPOLOGY = '/hlwnet/topology'
@@ -188,8 +188,10 @@ def test_recover_never_touches_a_bag_outside_its_folder(tmp_path, originals, cap
                                                         '../victim/victim_0.mcap')
     (evil / 'metadata.yaml').write_text(meta)
     before = _md5s(victim)
-    with pytest.raises(BagError, match='outside the bag folder'):
+    with pytest.raises(CorruptBagError, match='outside the bag folder'):
         BagReader(evil)
+    assert main(['replay', '--check', str(evil)]) == 1
+    assert 'lists ../victim/victim_0.mcap, outside' in capsys.readouterr().err
     for argv in (['bag', 'recover', str(evil)], ['bag', 'recover', str(evil), '--in-place'],
                  ['bag', 'recover', str(evil), '--in-place', '--force']):
         assert main(argv) == 0, argv

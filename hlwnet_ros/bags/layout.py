@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 
 from hlwnet_ros.bags.metadata import METADATA_FILE, TOP_KEY, load_yaml
-from hlwnet_ros.errors import BagError, ConfigError
+from hlwnet_ros.errors import BagError, ConfigError, CorruptBagError
 
 SUMMARY_FILE = 'summary.json'
 """The run's metrics, written beside the bag by the recorder."""
@@ -64,7 +64,8 @@ def resolve(path, trust_metadata=True):
             readers); ``False`` ignores the listing (``bag recover``, which rebuilds it).
 
     Raises:
-        BagError: nothing bag-like at ``path``, or a listed path outside the folder.
+        CorruptBagError: ``metadata.yaml`` lists a path outside the folder (exit 1).
+        BagError: nothing bag-like at ``path``.
     """
     path = Path(path)
     if path.is_file() and path.suffix == '.mcap':
@@ -76,8 +77,9 @@ def resolve(path, trust_metadata=True):
     if listed is not None:
         inside = _inside(path, listed)
         if inside is None and trust_metadata:
-            raise BagError(f'{path / METADATA_FILE} lists {listed}, outside the bag folder; '
-                           f'refusing it (`hlwnet bag recover {path}` rebuilds the metadata)')
+            raise CorruptBagError(f'{path / METADATA_FILE} lists {listed}, outside the bag '
+                                  f'folder; refusing it (`hlwnet bag recover {path}` '
+                                  'rebuilds the metadata)')
         if inside is not None and inside.is_file():
             return path, inside
     found = sorted(p for p in path.glob('*.mcap') if p.is_file() and not p.is_symlink())
