@@ -14,7 +14,6 @@ was lost; ``<out>/summary.json`` says which).
 """
 
 import argparse
-import math
 import time
 
 DESCRIPTION = (
@@ -29,13 +28,20 @@ DESCRIPTION = (
     'condition information and ideal runtime lag it reproduces `hlwnet simulate` (same '
     'seed). --signalling-delay emulates a backhaul delay of each handover admission. '
     "Writes OUT/summary.json (the keys of `hlwnet simulate --json` plus a 'graph' section), "
-    'OUT/params.yaml and OUT/logs/*.log.')
+    'OUT/params.yaml, OUT/logs/*.log and the bag into a new or empty folder OUT '
+    '(--overwrite replaces a previous run there).')
 
 #: Flags shared with ``hlwnet simulate`` (same names, defaults and meaning).
 SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--ues',
                 '--speed', '--mobility', '--duration', '--seed', '--condition-info',
                 '--runtime-lag', '--msnn-criterion')
 DEFAULT_UES = 20
+MAX_WAIT_S = 3600.0
+"""Upper bound of --discovery-timeout and --step-timeout (a finite wait the nodes can arm)."""
+MAX_RUN_S = 7 * 86400.0
+"""Upper bound of --run-timeout."""
+MIN_RTF, MAX_RTF = 1e-3, 1e3
+"""Bounds of --rtf: a 10 ms step paced over 10 s at the slowest, 10 us at the fastest."""
 
 
 def add_scenario_flags(p, ues_default: int) -> None:
@@ -80,21 +86,24 @@ def add_parser(subparsers):
                         'wall clock paces the steps and decisions take effect when their '
                         'messages arrive')
     p.add_argument('--rtf', type=float, default=None, metavar='R',
-                   help='realtime: target real-time factor, sim seconds per wall second '
-                        '(default: 1)')
+                   help='realtime: target real-time factor, sim seconds per wall second, '
+                        'in [0.001, 1000] (default: 1)')
     p.add_argument('--signalling-delay', default=None, metavar='DELAY[:JITTER]',
                    help='emulated backhaul delay of each handover admission at the target '
                         'AP, e.g. 5ms or 5ms:2ms (jitter uniform +/-, seeded); a bare number '
                         'is ms; sim time in lockstep, wall time in realtime (default: 0)')
     p.add_argument('--out', metavar='DIR', default=None,
-                   help='output folder (default: bags/run_YYYYmmdd_HHMMSS)')
+                   help='output folder, new or empty (default: bags/run_YYYYmmdd_HHMMSS); '
+                        'a non-empty one is refused before anything is written')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace the whole previous run in --out (every file of it)')
     p.add_argument('--compose', action='store_true',
                    help='run every node in one process (like a component container)')
     p.add_argument('--discovery-timeout', type=float, default=120.0, metavar='S',
                    help='seconds to wait for every node and endpoint (default: 120)')
     p.add_argument('--step-timeout', type=float, default=30.0, metavar='S',
                    help='seconds a node may miss a lockstep phase before it is declared '
-                        'lost (default: 30)')
+                        'lost, at most 3600 (default: 30)')
     p.add_argument('--run-timeout', type=float, default=None, metavar='S',
                    help='wall-clock limit of the run after discovery (default: 120 s + '
                         '0.5 s per step)')
@@ -111,26 +120,30 @@ def build_config(args):
 def options_from(args):
     """The :class:`~hlwnet_ros.graph.orchestrator.RunOptions` of the parsed flags."""
     from hlwnet_ros.errors import ConfigError
-    from hlwnet_ros.graph.orchestrator import RunOptions, check_out_dir
-    for flag, value in (('--discovery-timeout', args.discovery_timeout),
-                        ('--step-timeout', args.step_timeout),
-                        ('--run-timeout', args.run_timeout)):
+    from hlwnet_ros.graph.orchestrator import RunOptions
+    from hlwnet_ros.output_folder import check_run_folder
+    for flag, value, most in (('--discovery-timeout', args.discovery_timeout, MAX_WAIT_S),
+                              ('--step-timeout', args.step_timeout, MAX_WAIT_S),
+                              ('--run-timeout', args.run_timeout, MAX_RUN_S)):
         if value is not None and not value > 0:
             raise ConfigError(f'{flag} must be > 0 seconds; got {value}')
+        if value is not None and not value <= most:  # inf and nan too
+            raise ConfigError(f'{flag} must be at most {most:g} seconds; got {value}')
     mode, rtf = getattr(args, 'mode', 'lockstep'), getattr(args, 'rtf', None)
     if rtf is not None and mode != 'realtime':
         raise ConfigError('--rtf applies to --mode realtime only')
     rtf = 1.0 if rtf is None else rtf
-    if not (rtf > 0 and math.isfinite(rtf)):
-        raise ConfigError(f'--rtf must be a finite number > 0; got {rtf}')
+    if not MIN_RTF <= rtf <= MAX_RTF:  # nan fails too
+        raise ConfigError(f'--rtf must be in [{MIN_RTF:g}, {MAX_RTF:g}]; got {rtf}')
     if mode == 'realtime' and args.runtime_lag != 'ideal':
         raise ConfigError(f'--runtime-lag {args.runtime_lag}: in --mode realtime the '
                           "decisions' runtime delays them for real; leave --runtime-lag ideal")
     from hlwnet_ros.nodes.signalling_delay import parse_signalling_delay
     delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
-    check_out_dir(out)
-    return RunOptions(out_dir=out, compose=args.compose, mode=mode, rtf=rtf,
+    check_run_folder(out, overwrite=args.overwrite)  # refused before anything is written
+    return RunOptions(out_dir=out, overwrite=args.overwrite, compose=args.compose, mode=mode,
+                      rtf=rtf,
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
                       step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)

@@ -22,7 +22,6 @@ from typing import Optional
 
 import yaml
 
-from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.graph.compose import NO_RECORDER
 from hlwnet_ros.graph.contract import GraphShape, expectations
 from hlwnet_ros.graph.launcher import SINGLE_THREAD_ENV, NodeProcess, stop_all
@@ -42,6 +41,8 @@ class RunOptions:
     """How to run the graph (besides the :class:`RunConfig`)."""
 
     out_dir: str
+    overwrite: bool = False
+    """Replace a previous run in ``out_dir`` (else a non-empty folder is refused)."""
     compose: bool = False
     mode: str = 'lockstep'
     """``lockstep`` (the simulator waits for every node) or ``realtime`` (wall clock)."""
@@ -139,12 +140,11 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     import hlwnet_ros.middleware as mw
     on_rclpy = mw.backend_name() == 'rclpy'
     procs = plan_processes(cfg, opts, params_file, log_dir)  # nothing started or written
-    if on_rclpy:  # refused before anything is written
-        from hlwnet_ros.middleware.ros_env import check_participants
-        check_participants(len(procs) + 1)
+    from hlwnet_ros.graph.capacity import check_capacity  # refused before anything is written
+    check_capacity([p.executable for p in procs], mw.backend_name())
+    from hlwnet_ros.output_folder import claim_run_folder
+    claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)
-    for stale in [out / 'summary.json', out / 'room_sim.json', *log_dir.glob('*.log')]:
-        stale.unlink(missing_ok=True)
     write_params(cfg, opts, params_file)
     _warm_map(cfg)
     if on_rclpy:
@@ -261,7 +261,11 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
     deadline = time.monotonic() + limit
     last_rss = 0.0
+    sim = next((p for p in procs if p.name == topics.SIM_NODE), None)
     while any(p.alive for p in procs if p.name in finishers):
+        if sim is not None and sim.returncode not in (None, 0):
+            timings['sim_lost'] = sim.returncode  # nothing steps on: stop at once
+            return None
         timings['cpu_at_end'] = _cpu(procs)  # the last reading while everyone lived
         if time.monotonic() > deadline:
             return f'the run did not finish within {limit:g} s'
@@ -311,6 +315,13 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
     graph['middleware'] = _middleware()
     graph['signalling_delay_ms'] = opts.signalling_delay_s * 1e3
     graph['signalling_jitter_ms'] = opts.signalling_jitter_s * 1e3
+    if 'sim_lost' in timings and not problem:
+        from hlwnet_ros.graph import simulator_lost
+        reason = (f'{topics.SIM_NODE} exited with code {timings["sim_lost"]} after '
+                  f'{timings.get("run_s", 0.0):.1f} s of the run; no metrics')
+        summary = simulator_lost.incomplete_summary(cfg, reason,
+                                                    simulator_lost.bag_counts(out))
+        graph['nodes_lost'] = [topics.SIM_NODE]
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'
         return RunOutcome(EXIT_FAILED, summary, message, procs)
@@ -373,7 +384,9 @@ def format_table(outcome: RunOutcome) -> str:
         lines.append(f'{kind:<18} {len(procs):>5} {",".join(codes):<16} '
                      f'{max(rss) if rss else float("nan"):>12.1f}')
     s = outcome.summary
-    if s is not None:
+    if s is not None and s.get('throughput_mbps') is None:  # incomplete: no metrics
+        lines += ['', f"no metrics: {'; '.join(s.get('graph', {}).get('missing', []))}"]
+    elif s is not None:
         from hlwnet_ros.cli.simulate import format_summary
         g = s.get('graph', {})
         lines += ['', format_summary(s)]
@@ -396,10 +409,3 @@ def format_table(outcome: RunOutcome) -> str:
                          f"(+/- {g['signalling_jitter_ms']:g}); handover end-to-end p50 "
                          f"{e2e.get('p50', 0):.1f} ms wall, {sim.get('p50', 0):.1f} ms sim")
     return '\n'.join(lines)
-
-
-def check_out_dir(path: str) -> None:
-    """Raise ConfigError unless ``path`` can be the run's output folder."""
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise ConfigError(f'--out {path} exists and is not a folder')
