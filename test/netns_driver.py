@@ -23,6 +23,7 @@ def main(argv=None) -> int:
     parser.add_argument('--out', required=True)
     parser.add_argument('--netns-b', required=True, help='namespace of the UE agents')
     parser.add_argument('--address-b', required=True, help="the agents' interface address")
+    parser.add_argument('--profile-b', help="rclpy: the agents' Fast DDS profile (B's address)")
     parser.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
     parser.add_argument('--ues', type=int, default=4)
     parser.add_argument('--duration', type=float, default=2.0)
@@ -38,9 +39,11 @@ def main(argv=None) -> int:
         for p in procs:
             if p.executable == 'ue_agent':
                 # the inherited CYCLONEDDS_URI names A's interface: B's agents make their own
+                own = [f'FASTRTPS_DEFAULT_PROFILES_FILE={args.profile_b}'] \
+                    if args.profile_b else []
                 p.command = ['ip', 'netns', 'exec', args.netns_b, 'env', '-u',
                              'CYCLONEDDS_URI', f'HLWNET_DDS_INTERFACE={args.address_b}',
-                             *p.command]
+                             *own, *p.command]
                 agents.append(p.command)
     outcome = run_graph(cfg, RunOptions(out_dir=str(out / 'run'), mode=args.mode,
                                         step_timeout_s=20.0, adjust_processes=into_b),
