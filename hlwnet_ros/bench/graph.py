@@ -27,6 +27,8 @@ import tempfile
 from pathlib import Path
 
 FULL = {'ues': 50, 'duration_s': 10.0}
+PAPER_RANGE = {'ues': 100, 'duration_s': 10.0}
+"""The paper's largest network as a lockstep graph: 119 processes (the full run only)."""
 QUICK = {'ues': 6, 'duration_s': 1.0}
 #: Realtime rows: (name, compose, full size, quick size).
 REALTIME = (('graph-realtime', False, {'ues': 20, 'duration_s': 30.0},
@@ -97,11 +99,17 @@ def _rows(quick, compose) -> list:
     rows = [lockstep_row(quick, compose)]
     for name, composed, full, small in REALTIME:
         rows.append(realtime_row(name, composed, small if quick else full, quick))
+    if not quick:
+        rows.append(lockstep_row(compose=compose, size=PAPER_RANGE, name='graph-lockstep-100'))
     return rows
 
 
-def _graph_run(size: dict, **opts):
-    """One MS-ATCNN graph run of ``size``; ``(cfg, outcome)``."""
+def _graph_run(size: dict, compare: bool = False, **opts):
+    """One MS-ATCNN graph run of ``size``; ``(cfg, outcome, msnn)``.
+
+    ``compare``: also run the engine on the same trial and put what differs (an empty list
+    when the lockstep graph equals it) in ``outcome.summary['engine_differences']``.
+    """
     from hlwnet_ros.engine.run_config import RunConfig
     from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
     from hlwnet_ros.scenario import PRESETS
@@ -111,6 +119,10 @@ def _graph_run(size: dict, **opts):
                         duration_s=size['duration_s'], seed=1, policy_options=options)
         outcome = run_graph(cfg, RunOptions(out_dir=str(Path(tmp) / 'run'), **opts),
                             log=lambda text: None)
+        if compare and outcome.summary is not None:
+            from hlwnet_ros.graph.equality import differences, engine_summary
+            outcome.summary['engine_differences'] = differences(outcome.summary,
+                                                                engine_summary(cfg))
     return cfg, outcome, msnn
 
 
@@ -136,13 +148,21 @@ def _common(name, cfg, outcome, msnn) -> dict:
     }
 
 
-def lockstep_row(quick: bool = False, compose: bool = False) -> dict:
-    """The lockstep row (its keys as before: ``lockstep_wall_s``, ``lockstep_cpu_s``...)."""
-    cfg, outcome, msnn = _graph_run(QUICK if quick else FULL, compose=compose)
-    row = _common('graph-lockstep' + ('-compose' if compose else ''), cfg, outcome, msnn)
+def lockstep_row(quick: bool = False, compose: bool = False, size=None,
+                 name: str = 'graph-lockstep') -> dict:
+    """A lockstep row (keys ``lockstep_wall_s``, ``lockstep_cpu_s``...), 50 UEs by default.
+
+    Its target applies to the 50-UE row only; ``size`` (``{'ues', 'duration_s'}``) gives
+    another network, such as :data:`PAPER_RANGE`.
+    """
+    size = size or (QUICK if quick else FULL)
+    cfg, outcome, msnn = _graph_run(size, compare=size is PAPER_RANGE, compose=compose)
+    row = _common(name + ('-compose' if compose else ''), cfg, outcome, msnn)
+    if size is PAPER_RANGE:
+        row['engine_differences'] = (outcome.summary or {}).get('engine_differences')
     row.update(lockstep_wall_s=row['run_wall_s'], lockstep_cpu_s=row['run_cpu_s'],
                lockstep_cpu_s_by_kind=row['run_cpu_s_by_kind'],
-               target_lockstep_s=None if quick else TARGET_LOCKSTEP_S,
+               target_lockstep_s=TARGET_LOCKSTEP_S if size is FULL else None,
                target_agent_rss_mb=TARGET_AGENT_RSS_MB)
     return row
 
