@@ -6,14 +6,13 @@ from hlwnet_ros.nodes import topics
 
 
 def open_with_rosbags(folder) -> int:
-    """Decode every message of the bag with rosbags' AnyReader; return the count."""
-    from rosbags.highlevel import AnyReader
-    n = 0
-    with AnyReader([Path(folder)]) as reader:
-        for conn, _, raw in reader.messages():
-            reader.deserialize(raw, conn.msgtype)
-            n += 1
-    return n
+    """Decode every message of the bag with rosbags; return the count.
+
+    rosbags' Reader and typestore, not AnyReader, which refuses bags with service events
+    (:mod:`hlwnet_ros.bags.foreign_readers`).
+    """
+    from hlwnet_ros.bags.foreign_readers import rosbags_messages
+    return sum(1 for _ in rosbags_messages(Path(folder)))
 
 
 def kill_at_step(state, name, step, sig, flag=None):

@@ -39,7 +39,7 @@ def test_info_counts_equal_the_summary(bag):
     assert info['duration_ns'] == 290_000_000
     types = {t['name']: t['type'] for t in info['topics']}
     assert types['/clock'] == 'rosgraph_msgs/msg/Clock'
-    assert types['/ap_0/admit_handover/request'] == 'hlwnet_msgs/msg/AdmitHandover_Request'
+    assert types['/ap_0/admit_handover/_service_event'] == 'hlwnet_msgs/srv/AdmitHandover_Event'
     assert info['compression'] == ['zstd'] and info['profile'] == 'ros2'
 
 

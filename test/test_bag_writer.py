@@ -1,8 +1,9 @@
 """BagRecorder: real messages over the middleware into a rosbag2 MCAP bag, read by others.
 
 The end-to-end test publishes on loopback (its own DDS domain), records with raw
-subscriptions and a service tap, and opens the bag with rosbags' AnyReader and with
-mcap + mcap_ros2, neither of which we wrote.
+subscriptions (a service's introspection events too), and opens the bag with rosbags and
+with mcap + mcap_ros2, neither of which we wrote (through the name shims of
+:mod:`hlwnet_ros.bags.foreign_readers`).
 """
 
 import os
@@ -19,7 +20,7 @@ import yaml
 
 from hlwnet_ros.bags import schemas
 from hlwnet_ros.bags.reader import BagReader
-from hlwnet_ros.bags.writer import BagRecorder, service_topics, strip_request_header
+from hlwnet_ros.bags.writer import BagRecorder
 from hlwnet_ros.errors import BagError, ConfigError
 from hlwnet_ros.middleware import qos
 from hlwnet_ros.middleware.msg_types import registry
@@ -43,21 +44,16 @@ def _stamp(reg, step):
 
 
 def _open_with_rosbags(folder):
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-    out = []
-    with AnyReader([Path(folder)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        for conn, log_ns, raw in r.messages():
-            out.append((conn.topic, log_ns, r.deserialize(raw, conn.msgtype)))
-    return out
+    from hlwnet_ros.bags.foreign_readers import rosbags_messages
+    return list(rosbags_messages(Path(folder)))
 
 
 def _open_with_mcap(mcap_path):
     from mcap.reader import make_reader
     from mcap.stream_reader import StreamReader
-    from mcap_ros2.decoder import DecoderFactory
+    from hlwnet_ros.bags.foreign_readers import mcap_ros2_decoder_factory
     with open(mcap_path, 'rb') as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        reader = make_reader(fh, decoder_factories=[mcap_ros2_decoder_factory()])
         header = reader.get_header()
         summary = reader.get_summary()
         decoded = [(ch.topic, msg.log_time, obj)
@@ -82,17 +78,20 @@ def test_end_to_end_publish_record_and_read_with_foreign_readers(cyclone, tmp_pa
         recorder.create_subscription(typ, topic, lambda data, t=topic: rec.write(t, data),
                                      qos.RELIABLE_KEEP_ALL if profile.reliable else profile,
                                      raw=True)
-    from hlwnet_ros.bags.service_tap import ServiceTap
-    req_topic, rep_topic = rec.add_service('/ap_3/admit_handover', 'hlwnet_msgs/srv/AdmitHandover')
-    tap = ServiceTap(recorder, 'hlwnet_msgs/srv/AdmitHandover', '/ap_3/admit_handover',
-                     lambda d: rec.write(req_topic, d), lambda d: rec.write(rep_topic, d))
+    from hlwnet_ros.middleware.service_introspection import configure
+    events = rec.add_service('/ap_3/admit_handover', 'hlwnet_msgs/srv/AdmitHandover')
+    assert events == '/ap_3/admit_handover/_service_event'
+    recorder.create_subscription('hlwnet_msgs/srv/AdmitHandover_Event', events,
+                                 lambda data: rec.write(events, data), qos.RELIABLE_KEEP_ALL,
+                                 raw=True)
     srv_type = reg.service_type('hlwnet_msgs/srv/AdmitHandover')
 
     def admit(request, response):
         response.ue_id, response.ap_id, response.accepted = request.ue_id, 3, True
         return response
-    ap.create_service(srv_type, '/ap_3/admit_handover', admit)
+    configure(ap, ap.create_service(srv_type, '/ap_3/admit_handover', admit))
     client = ue.create_client(srv_type, '/ap_3/admit_handover')
+    configure(ue, client)
     state_pub = talker.create_publisher(P + 'ChannelState', '/ue_1/channel_state',
                                         qos.RELIABLE(10))
     done_pubs = [node.create_publisher(P + 'StepDone', '/hlwnet/step_done',
@@ -102,7 +101,7 @@ def test_end_to_end_publish_record_and_read_with_foreign_readers(cyclone, tmp_pa
     pubs = [state_pub, clock_pub, *done_pubs]
     assert talker.wait_for(lambda: all(p.get_subscription_count() >= 1 for p in pubs), 10.0)
     assert ue.wait_for(client.service_is_ready, 10.0)
-    assert recorder.wait_for(lambda: tap.received == [0, 0], 0.1)
+    assert ue.wait_for(lambda: client.introspection.matched() >= 1, 10.0)
     cs, sd = reg.message_class(P + 'ChannelState'), reg.message_class(P + 'StepDone')
     clock = reg.message_class('rosgraph_msgs/msg/Clock')
     n_steps = 30
@@ -118,8 +117,7 @@ def test_end_to_end_publish_record_and_read_with_foreign_readers(cyclone, tmp_pa
     future = client.call_async(srv_type.Request(ue_id=1, to_ap=3, stamp=_stamp(reg, 29),
                                                 step=29, rate_mbps=50.0))
     assert ue.wait_for(future.done, 10.0)
-    want = {'/ue_1/channel_state': n_steps, '/hlwnet/step_done': 2 * n_steps,
-            req_topic: 1, rep_topic: 1}
+    want = {'/ue_1/channel_state': n_steps, '/hlwnet/step_done': 2 * n_steps, events: 4}
     assert recorder.wait_for(
         lambda: all(rec.message_counts()[t] >= n for t, n in want.items()), 10.0)
     rec.close({'run': 'e2e'})
@@ -136,15 +134,22 @@ def test_end_to_end_publish_record_and_read_with_foreign_readers(cyclone, tmp_pa
     # log time = sim time: the message's own stamp
     logs = {m.step: log for t, log, m in foreign if t == '/ue_1/channel_state'}
     assert logs[25] == 250_000_000
-    (request,) = [m for t, _, m in foreign if t == req_topic]
+    calls = [m for t, _, m in foreign if t == events]
+    assert sorted(int(m.info.event_type) for m in calls) == [0, 1, 2, 3]
+    assert {int(m.info.sequence_number) for m in calls} == {1}
+    assert len({bytes(m.info.client_gid) for m in calls}) == 1  # as rmw_cyclonedds: one GID
+    (request,) = [m.request[0] for m in calls if m.info.event_type == 0]
     assert (request.ue_id, request.to_ap, request.rate_mbps, request.seq) == (1, 3, 50.0, 1)
-    (reply,) = [m for t, _, m in foreign if t == rep_topic]
+    (reply,) = [m.response[0] for m in calls if m.info.event_type == 3]
     assert reply.accepted and reply.ap_id == 3
 
     header, summary, decoded, records = _open_with_mcap(rec.mcap_path)
     assert header.profile == 'ros2'
     assert len(decoded) == summary.statistics.message_count == len(foreign)
     assert records > len(decoded)
+    mcap_calls = [obj for t, _, obj in decoded if t == events]
+    assert [len(o.request) + 2 * len(o.response) for o in mcap_calls] == [1, 1, 2, 2]
+    assert mcap_calls[0].request[0].rate_mbps == 50.0
     mcap_states = [obj for t, _, obj in decoded if t == '/ue_1/channel_state']
     assert [o.seq for o in mcap_states] == list(range(1, n_steps + 1))
     assert list(mcap_states[3].sinr_db) == pytest.approx(list(np.linspace(-5, 40, 17)))
@@ -202,32 +207,42 @@ def test_file_layout_is_what_rosbag2_writes(tmp_path, compression):
     assert stored['message_count'] == info['message_count'] == 10
 
 
-def test_service_halves_are_recorded_under_msg_names():
+def test_service_events_have_the_event_message_as_schema():
+    """The ``_Event`` message itself (not the .srv text), halves named as their fields say."""
     reg = registry()
+    text = schemas.msgdef(reg, 'hlwnet_msgs/srv/AdmitHandover_Event')
+    sections = text.split('=' * 80 + '\n')
+    assert sections[0] == ('service_msgs/ServiceEventInfo info\n'
+                           'hlwnet_msgs/AdmitHandover_Request[<=1] request\n'
+                           'hlwnet_msgs/AdmitHandover_Response[<=1] response\n')
+    names = [part.splitlines()[0] for part in sections[1:]]
+    assert names == ['MSG: service_msgs/msg/ServiceEventInfo', 'MSG: builtin_interfaces/msg/Time',
+                     'MSG: hlwnet_msgs/AdmitHandover_Request',
+                     'MSG: hlwnet_msgs/AdmitHandover_Response']
+    assert '---' not in text and 'int64 sequence_number' in sections[1]
+    assert sections[3].splitlines()[1].startswith('# UE -> target AP')  # .srv comments kept
+    # bags of earlier versions: the halves as msg/ aliases still resolve
     alias = schemas.service_half_alias('hlwnet_msgs/srv/AdmitHandover', '_Request')
-    assert alias == 'hlwnet_msgs/msg/AdmitHandover_Request'
     assert schemas.real_type(reg, alias) == 'hlwnet_msgs/srv/AdmitHandover_Request'
     assert schemas.real_type(reg, P + 'StepDone') == P + 'StepDone'
-    assert service_topics('/ap_3/admit_handover') == ('/ap_3/admit_handover/request',
-                                                      '/ap_3/admit_handover/response')
-    text = schemas.msgdef(reg, alias)
-    assert text.splitlines()[0].startswith('# UE -> target AP')
-    assert '---' not in text and 'REASON_OK' not in text
-    wire = b'\x00\x01\x00\x00' + bytes(range(16)) + b'\x07\x00\x00\x00'
-    assert strip_request_header(wire) == b'\x00\x01\x00\x00\x07\x00\x00\x00'
 
 
 def test_log_time_defaults_to_the_stamp_then_the_latest_stamp(tmp_path):
     reg = registry()
     rec = _tiny_bag(tmp_path / 'b')
-    rec.add_service('/ap_0/release', 'hlwnet_msgs/srv/ReleaseHandover')
-    response = reg.message_class('hlwnet_msgs/srv/ReleaseHandover_Response')(seq=1)
-    rec.write('/ap_0/release/response', response.serialize())  # no stamp field
+    events = rec.add_service('/ap_0/release', 'hlwnet_msgs/srv/ReleaseHandover')
+    info = reg.message_class('service_msgs/msg/ServiceEventInfo')(stamp=_stamp(reg, 7))
+    event = reg.message_class('hlwnet_msgs/srv/ReleaseHandover_Event')(info=info)
+    rec.write(events, event.serialize())  # a service event: its info.stamp
+    half = 'hlwnet_msgs/srv/ReleaseHandover_Response'  # as bags of earlier versions had it
+    rec.add_topic('/ap_0/release/response', half)
+    rec.write('/ap_0/release/response', reg.message_class(half)(seq=1).serialize())  # no stamp
     rec.write('/hlwnet/throughput', b'\x00\x01\x00\x00' + bytes(40), log_time_ns=123)
     rec.close()
     with BagReader(tmp_path / 'b') as bag:
         logs = [(t, log) for t, _, log, _ in bag.raw_messages(order='file')]
-    assert ('/ap_0/release/response', 40_000_000) in logs
+    assert (events, 70_000_000) in logs
+    assert ('/ap_0/release/response', 70_000_000) in logs
     assert ('/hlwnet/throughput', 123) in logs
 
 

@@ -1,7 +1,5 @@
 """ServiceCalls: whether the clients made so far are matched (what a realtime agent waits for)."""
 
-import pytest
-
 from hlwnet_ros.nodes.calls import ServiceCalls
 
 INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
@@ -34,18 +32,24 @@ def test_all_ready_waits_for_every_client_made_so_far(mw):
     assert answers[0].ue_id == 3 and answers[0].interval_s == 1.5
 
 
-def test_all_ready_counts_the_extra_readers_a_bag_needs(mw):
-    """With request_readers=2 (server + recorder tap), one matched reader is not enough."""
-    if mw.__name__.endswith('rclpy_backend'):
-        pytest.skip('rclpy gives no access to the request writer (ServiceCalls does not wait)')
+def test_all_ready_waits_for_a_reader_of_the_introspection_events(mw):
+    """Recording (introspect=True): a matched server is not enough, the recorder must be there."""
+    from hlwnet_ros.middleware.qos import RELIABLE_KEEP_ALL
+    from hlwnet_ros.middleware.service_introspection import event_topic
     srv = mw.get_service_type(INTERVAL)
     ue = mw.Node('ue_0', argv=[])
     ap = mw.Node('ap_0', argv=[])
-    calls = ServiceCalls(ue, timeout_s=5.0, request_readers=2)
-    client = calls.client(srv, '/ap_0/get_update_interval')
+    calls = ServiceCalls(ue, timeout_s=5.0, introspect=True)
+    calls.client(srv, '/ap_0/get_update_interval')
     _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
-    assert ue.wait_for(client.service_is_ready, 10.0)
-    assert not calls.all_ready()  # the tap (a second request reader) is missing
+    assert ue.wait_for(lambda: calls._clients['/ap_0/get_update_interval'].service_is_ready(),
+                       10.0)
+    assert not calls.all_ready()  # no reader of /ap_0/get_update_interval/_service_event
+    rec = mw.Node('metrics_recorder', argv=[])
+    rec.create_subscription(srv.Event if hasattr(srv, 'Event') else srv.event_typename,
+                            event_topic('/ap_0/get_update_interval'), lambda m: None,
+                            RELIABLE_KEEP_ALL)
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
 
 
 def test_on_busy_spans_the_calls_in_flight_including_one_sent_from_a_reply(mw):

@@ -12,8 +12,9 @@ import struct
 
 from hlwnet_ros.middleware.cdr import HEADER_SIZE, PRIMITIVES
 
-STAMP_FIELDS = ('stamp', 'clock')
-"""Fields holding simulation time (``rosgraph_msgs/Clock`` names it ``clock``)."""
+STAMP_FIELDS = ('stamp', 'clock', 'info.stamp')
+"""Fields holding simulation time (``rosgraph_msgs/Clock`` names it ``clock``, a service
+event ``info.stamp``)."""
 
 
 def static_offsets(registry, typename) -> dict:

@@ -3,13 +3,17 @@
 :func:`record_engine_run` steps a :class:`~hlwnet_ros.engine.simulation.TrialRunner` and
 writes, per step, what the graph's nodes publish (msg_schemas/TOPICS.md): ``/clock``, every
 ``/ue_<k>/channel_state``, the network snapshot, the step throughput, UE feedback (or the
-controller's host assignment), handover events with their AdmitHandover request/response,
-and each UE's step completion; then ``summary.json`` holds exactly what ``hlwnet simulate``
-reports for that trial plus the bag's counts (``decision_runtime_s`` of a user-centric
-policy over the per-UE feedback, as the graph books it, not over the engine's calls). So
+controller's host assignment), handover events with their AdmitHandover call (the four
+service introspection events on ``/ap_<k>/admit_handover/_service_event``, as the UE's
+client and the AP's server publish them), and each UE's step completion; then
+``summary.json`` holds exactly what ``hlwnet simulate`` reports for that trial plus the
+bag's counts (``decision_runtime_s`` of a user-centric policy over the per-UE feedback, as
+the graph books it, not over the engine's calls). So
 the bag tooling (info, replay, ``--check``, plots) can be exercised and trusted without the
 node graph: the offline metrics of such a bag must equal the engine's.
 """
+
+import struct
 
 import numpy as np
 
@@ -35,9 +39,34 @@ class _Publisher:
     def put(self, topic, typename, publisher=None, **fields):
         msg = self.reg.message_class(typename)(**fields)
         if hasattr(msg, 'seq'):
-            key = (topic, publisher)
-            msg.seq = self.seq[key] = self.seq.get(key, 0) + 1
+            msg.seq = self.next_seq(topic, publisher)
         self.rec.write(topic, msg.serialize())
+        return msg
+
+    def next_seq(self, topic, publisher):
+        key = (topic, publisher)
+        self.seq[key] = self.seq.get(key, 0) + 1
+        return self.seq[key]
+
+    def call(self, service, srv_type, ue, stamp, request, response):
+        """The four introspection events of one call of UE ``ue``'s client."""
+        from hlwnet_ros.middleware.service_introspection import (REQUEST_EVENTS,
+                                                                 event_topic)
+        reg = self.reg
+        request.seq = self.next_seq(service, ('client', ue))
+        response.seq = self.next_seq(service, 'server')
+        gid = np.frombuffer(struct.pack('<QQ', ue + 1, 0), np.uint8)  # one client per UE
+        event_type = reg.message_class(srv_type + '_Event')
+        info_type = reg.message_class('service_msgs/msg/ServiceEventInfo')
+        for kind in range(4):
+            info = info_type(event_type=kind, stamp=stamp, client_gid=gid,
+                             sequence_number=request.seq)
+            event = event_type(info=info)
+            if kind in REQUEST_EVENTS:
+                event.request = [request]
+            else:
+                event.response = [response]
+            self.rec.write(event_topic(service), event.serialize())
 
 
 def _declare(rec, n_ues, n_aps, network):
@@ -121,11 +150,13 @@ def _handovers(pub, runner, n, before, after, stamp, attempts):
         ue, to = int(ue), int(after[ue])
         attempts[ue] += 1
         hid = (ue << 32) | attempts[ue]
-        pub.put(f'/ap_{to}/admit_handover/request', 'hlwnet_msgs/srv/AdmitHandover_Request',
-                publisher=ue, handover_id=hid, stamp=stamp, step=n, ue_id=ue,
-                from_ap=int(before[ue]), to_ap=to, rate_mbps=1.0)
-        pub.put(f'/ap_{to}/admit_handover/response', 'hlwnet_msgs/srv/AdmitHandover_Response',
-                handover_id=hid, ue_id=ue, ap_id=to, accepted=True)
+        srv = 'hlwnet_msgs/srv/AdmitHandover'
+        request = pub.reg.message_class(srv + '_Request')(
+            handover_id=hid, stamp=stamp, step=n, ue_id=ue, from_ap=int(before[ue]), to_ap=to,
+            rate_mbps=1.0)
+        response = pub.reg.message_class(srv + '_Response')(
+            handover_id=hid, ue_id=ue, ap_id=to, accepted=True)
+        pub.call(f'/ap_{to}/admit_handover', srv, ue, stamp, request, response)
         pub.put('/hlwnet/handover_events', P + 'HandoverEvent', publisher=ue,
                 handover_id=hid, stamp=stamp, step=n, ue_id=ue, from_ap=int(before[ue]),
                 to_ap=to, kind=KIND[kind], outcome=0)

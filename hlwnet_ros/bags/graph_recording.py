@@ -6,12 +6,14 @@ opens a :class:`~.writer.BagRecorder` in the run's output folder, adds a
 throughput, snapshot, feedback, assignments, handover events, step reports, AP states),
 subscribes raw (keep-all) to the rest of the graph's topics (``/clock``, every
 ``/ue_<k>/channel_state``, ``/hlwnet/ues_done``; the node writes its own
-``/hlwnet/metrics``) and taps the request
-and reply topics of every AP service (:class:`~.service_tap.ServiceTap`, Cyclone DDS
-backend). The node's ``close`` of its sinks then finalises the bag; put
-``sink.report`` (counts and lost messages) into ``summary.json``. :func:`taps_unmatched`
-says which taps have not matched their server yet (the recorder holds the run's start until
-they have, so the bag has the first replies too).
+``/hlwnet/metrics``) and to the service introspection topic
+``<service>/_service_event`` of every AP service, where the APs and the UE agents publish
+their calls when a bag is recorded (:mod:`hlwnet_ros.middleware.service_introspection`),
+as ``ros2 bag record --all-services`` records them. The node's ``close`` of its sinks then
+finalises the bag; put ``sink.report`` (counts and lost messages) into ``summary.json``.
+:func:`services_unmatched` says which services' event publishers (the AP's) the recorder
+has not discovered yet (it holds the run's start until it has, so the bag has the first
+calls too).
 """
 
 from hlwnet_ros.bags.sink import BagSink
@@ -26,7 +28,7 @@ def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) ->
         path: bag folder (the run's output folder is fine).
         n_ues: UEs of the run.
         n_aps: APs of the run.
-        services: also tap every AP's services (Cyclone DDS backend only).
+        services: also record every AP service's introspection events.
         **recorder_options: passed to :class:`~.writer.BagRecorder`.
 
     Returns:
@@ -44,10 +46,10 @@ def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) ->
     raw.update({t.channel_state(k): t.CHANNEL_STATE_TYPE for k in range(n_ues)})
     for topic, typename in raw.items():
         rec.add_topic(topic, typename, qos.get(topic))
-        reader_qos = qos[t.CLOCK] if topic == t.CLOCK else t.RECORDER_QOS
-        node.create_subscription(typename, topic, _writer(rec, topic), reader_qos, raw=True)
+        node.create_subscription(typename, topic, _writer(rec, topic), t.RECORDER_QOS,
+                                 raw=True)
     if services:
-        _tap_services(node, rec, n_aps, t)
+        _service_events(node, rec, n_aps, t)
     return sink
 
 
@@ -58,23 +60,29 @@ def _writer(rec, topic):
     return write
 
 
-def _tap_services(node, rec, n_aps, t):
-    from hlwnet_ros.bags.service_tap import ServiceTap
-    taps = []
+def _service_events(node, rec, n_aps, t):
+    watched = []
     for a in range(n_aps):
         for name, srv in ((t.admit_service(a), t.ADMIT_TYPE),
                           (t.release_service(a), t.RELEASE_TYPE),
                           (t.interval_service(a), t.INTERVAL_TYPE)):
-            req, rep = rec.add_service(name, srv)
-            taps.append(ServiceTap(node, srv, name, _writer(rec, req), _writer(rec, rep)))
-    node._hlwnet_service_taps = taps  # readers live as long as the node
+            topic = rec.add_service(name, srv)
+            node.create_subscription(rec.typename_of(topic), topic, _writer(rec, topic),
+                                     t.RECORDER_QOS, raw=True)
+            watched.append((name, topic, t.ap_node(a)))
+    node._hlwnet_service_events = watched
 
 
-def taps_unmatched(node) -> list:
-    """The tapped services whose reply tap has not matched the server's reply writer."""
+def services_unmatched(node) -> list:
+    """The recorded services whose server's event publisher the recorder has not seen yet."""
     out = []
-    for tap in getattr(node, '_hlwnet_service_taps', []):
-        reader = tap._readers[1][0]
-        if reader.get_subscription_matched_status().current_count < 1:
-            out.append(tap.service_name)
+    for name, topic, server in getattr(node, '_hlwnet_service_events', []):
+        infos = node.get_publishers_info_by_topic(topic)
+        if not any(_node_name(info) == server for info in infos):
+            out.append(name)
     return out
+
+
+def _node_name(info):
+    """Node name of an endpoint info (a dict on Cyclone DDS, rclpy's TopicEndpointInfo)."""
+    return info['node_name'] if isinstance(info, dict) else info.node_name

@@ -1,19 +1,28 @@
 """Lost-message accounting from per-publisher sequence numbers.
 
-Every project message and service request/response carries ``uint64 seq``, numbered 1, 2,
-3, ... by its publisher (client, server). A gap in one publisher's numbers is a lost
-message; ``summary.json`` reports the total as ``lost_messages`` and the non-zero counts
-per topic as ``lost_messages_by_topic``. Standard types without ``seq`` (``/clock``) are
-exempt.
+Every project message carries ``uint64 seq``, numbered 1, 2, 3, ... by its publisher. A
+gap in one publisher's numbers is a lost message; ``summary.json`` reports the total as
+``lost_messages`` and the non-zero counts per topic as ``lost_messages_by_topic``. Standard
+types without ``seq`` (``/clock``) are exempt.
 
 Several publishers share some topics (every UE writes ``/hlwnet/step_done``), and a
 recorder that takes raw bytes does not know the sender, so the sender is read from the
-message: :data:`PUBLISHER_FIELDS` per type, ``ue_id`` for service requests (one client per
-UE and service). A publisher whose numbers restart at 1 (a restarted node) starts a new
-stream; a number that arrives after a later one fills its gap again.
+message: :data:`PUBLISHER_FIELDS` per type, ``ue_id`` for the service halves of older bags
+(one client per UE and service). A publisher whose numbers restart at 1 (a restarted
+node) starts a new stream; a number that arrives after a later one fills its gap again.
+
+Service introspection events (``<service>/_service_event``) are numbered by the request's
+sequence number, per client: every request gives a ``REQUEST_SENT`` (from the client) and
+a ``REQUEST_RECEIVED`` (from the server), each a stream per event type and client GID.
+The response events are exempt: a call may rightly get no reply (a refused callback, a
+client that gave up), so their gaps are not losses.
 """
 
+import struct
+
 from hlwnet_ros.bags.cdr_peek import Peeker
+from hlwnet_ros.middleware.cdr import HEADER_SIZE
+from hlwnet_ros.middleware.service_introspection import REQUEST_EVENTS
 
 PUBLISHER_FIELDS = {
     'hlwnet_msgs/msg/StepDone': ('role', 'entity_id'),
@@ -66,6 +75,28 @@ class _Stream:
             self.duplicates += 1
 
 
+class EventPeeker:
+    """Stream and number of a service introspection event (fixed offsets of its info)."""
+
+    has_seq = True
+    _KEY = struct.Struct('<B3x8x16s4xq')  # event_type, stamp, client_gid, sequence_number
+
+    def request_event(self, data):
+        """``((event type, client GID), sequence number)``, or None for a response event."""
+        try:
+            event_type, gid, seq = self._KEY.unpack_from(data, HEADER_SIZE)
+        except struct.error:
+            return (), None
+        if event_type not in REQUEST_EVENTS:
+            return None
+        return (event_type, gid), seq
+
+
+def is_event_type(typename) -> bool:
+    """Whether ``typename`` is a service introspection event (``pkg/srv/Name_Event``)."""
+    return '/srv/' in typename and typename.endswith('_Event')
+
+
 class SeqTracker:
     """Counts sequence gaps per topic and publisher.
 
@@ -88,6 +119,9 @@ class SeqTracker:
 
     def add_topic(self, topic, typename) -> bool:
         """Track ``topic``; returns False for exempt types (no ``seq``)."""
+        if is_event_type(typename):
+            self._peekers[topic] = EventPeeker()
+            return True
         peeker = Peeker(self.registry, typename, publisher_fields(self.registry, typename))
         self._peekers[topic] = peeker if peeker.has_seq else None
         return peeker.has_seq
@@ -97,7 +131,13 @@ class SeqTracker:
         peeker = self._peekers.get(topic)
         if peeker is None:
             return
-        seq, key = peeker.seq(data), peeker.key(data)
+        if isinstance(peeker, EventPeeker):
+            found = peeker.request_event(data)
+            if found is None:
+                return  # a response event: exempt
+            key, seq = found
+        else:
+            seq, key = peeker.seq(data), peeker.key(data)
         if seq is None or key is None:
             self.unreadable += 1
             return

@@ -7,11 +7,28 @@ types (``hlwnet_msgs``) keep the text of their files in ``msg_schemas/``, commen
 included; standard Jazzy types get the text rosbags generates from its typestore. Service
 halves (``pkg/srv/Name_Request`` / ``_Response``) are the two parts of the ``.srv`` file.
 
-Service traffic is recorded as topics whose types are the request and response halves. They
-are named ``hlwnet_msgs/msg/Name_Request`` / ``_Response`` in the bag, not ROS's
-``hlwnet_msgs/srv/...``: rosbags 0.11.9 files every parsed definition under ``pkg/msg/``
-(``pkg/srv/X`` becomes ``pkg/srv/msg/X``), so with the ``srv`` names ``AnyReader`` cannot
-open the bag at all. :func:`real_type` maps an alias back to the service half.
+Service traffic is recorded as Jazzy's service introspection writes it: topics
+``<service>/_service_event`` of type ``pkg/srv/Name_Event``. rosbag2 stores the raw
+``.srv`` text as the schema of those channels, which no ``ros2msg`` decoder can use
+(ros2/rosbag2 issue 2365); here the schema is the ``_Event`` message itself::
+
+    service_msgs/ServiceEventInfo info
+    pkg/Name_Request[<=1] request
+    pkg/Name_Response[<=1] response
+    ================================================================================
+    MSG: service_msgs/msg/ServiceEventInfo
+    ...
+    ================================================================================
+    MSG: pkg/Name_Request
+    ...
+
+The halves' sections are named ``pkg/Name_Request`` (no ``srv/``), the way the fields
+refer to them, so parsers that file every definition under ``pkg/msg/`` (rosbags) or match
+by ``pkg/Name`` (mcap_ros2, Foxglove) resolve them alike.
+
+Bags of earlier versions recorded the halves as plain topics ``<service>/request`` and
+``/response`` under the names ``pkg/msg/Name_Request`` / ``_Response``; :func:`real_type`
+maps such an alias back to the service half, so they still read.
 
 Type hashes come from our registry (RIHS01, as rosidl computes them), never from rosbags
 (which hashes ``char`` fields wrongly); an alias is hashed under its own name, as rosbags
@@ -64,10 +81,28 @@ def _project_text(registry, typename):
     return request if half == 'Request' else response
 
 
+def _event_text(registry, typename):
+    """``.msg`` text of a service's ``pkg/srv/Name_Event``, or ``None``."""
+    pkg, kind, name = typename.split('/')
+    if kind != 'srv' or not name.endswith('_Event') or \
+            f'{pkg}/srv/{name[:-len("_Event")]}' not in registry.services:
+        return None
+    base = name[:-len('_Event')]
+    return (f'service_msgs/ServiceEventInfo info\n'
+            f'{pkg}/{base}_Request[<=1] request\n'
+            f'{pkg}/{base}_Response[<=1] response\n')
+
+
+def section_name(typename) -> str:
+    """The ``MSG:`` name of a nested definition (service halves as ``pkg/Name``)."""
+    pkg, kind, name = typename.split('/')
+    return f'{pkg}/{name}' if kind == 'srv' else typename
+
+
 def own_text(registry, typename) -> str:
     """The definition of ``typename`` alone (no dependencies)."""
     typename = real_type(registry, typename)
-    text = _project_text(registry, typename)
+    text = _project_text(registry, typename) or _event_text(registry, typename)
     if text is None:
         try:
             full, _ = registry.typestore.generate_msgdef(typename, ros_version=2)
@@ -95,7 +130,7 @@ def msgdef(registry, typename) -> str:
     """The complete ``ros2msg`` definition of ``typename`` as rosbag2 writes it."""
     parts = [own_text(registry, typename)]
     for dep in dependencies(registry, typename):
-        parts.append(f'{SEPARATOR}\nMSG: {dep}\n{own_text(registry, dep)}')
+        parts.append(f'{SEPARATOR}\nMSG: {section_name(dep)}\n{own_text(registry, dep)}')
     return ''.join(parts)
 
 

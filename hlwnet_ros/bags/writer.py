@@ -4,10 +4,10 @@ What the recorder node calls::
 
     rec = BagRecorder('bags/run1')                       # registry(): hlwnet_msgs + Jazzy
     rec.add_topic('/hlwnet/throughput', 'hlwnet_msgs/msg/StepThroughput', RELIABLE(10))
-    req, rep = rec.add_service('/ap_3/admit_handover', 'hlwnet_msgs/srv/AdmitHandover')
+    events = rec.add_service('/ap_3/admit_handover', 'hlwnet_msgs/srv/AdmitHandover')
     ...
     rec.write('/hlwnet/throughput', cdr_bytes)           # raw subscription callback
-    rec.write(req, strip_request_header(wire_bytes))     # service traffic, see service_tap
+    rec.write(events, event_cdr_bytes)                   # /ap_3/admit_handover/_service_event
     ...
     rec.close(summary)                                   # summary.json gets the counts
 
@@ -61,20 +61,6 @@ def _library():
     import hlwnet_ros
     from mcap.writer import LIBRARY_IDENTIFIER
     return f'hlwnet_ros-{hlwnet_ros.__version__}; {LIBRARY_IDENTIFIER}'
-
-
-def service_topics(service_name):
-    """``(request topic, response topic)`` under which a service's traffic is recorded."""
-    base = service_name.rstrip('/')
-    return f'{base}/request', f'{base}/response'
-
-
-def strip_request_header(data) -> bytes:
-    """Plain CDR of a request/reply from its wire form (drop rmw_cyclonedds' 16-byte header).
-
-    The header is a multiple of 8 bytes, so the body's alignment is unchanged.
-    """
-    return bytes(data[:4]) + bytes(data[20:])
 
 
 class _Topic:
@@ -155,9 +141,9 @@ class BagRecorder:
         from hlwnet_ros.middleware.msg_types import normalize
         from hlwnet_ros.middleware.qos import QoS
         typename = normalize(type_name)
-        if '/srv/' in typename:
+        if typename.endswith(schemas.HALVES) and '/srv/' in typename:
             pkg, _, name = typename.split('/')
-            typename = f'{pkg}/msg/{name}'  # service halves are recorded under msg/ names
+            typename = f'{pkg}/msg/{name}'  # old-style service halves: under msg/ names
         known = self._topics.get(topic)
         if known is not None:
             if known.typename != typename:
@@ -180,15 +166,18 @@ class BagRecorder:
         self.loss.add_topic(topic, schemas.real_type(self.registry, typename))
         return channel_id
 
-    def add_service(self, service_name, srv_type):
-        """Declare the request and response topics of a service; returns their names."""
+    def add_service(self, service_name, srv_type) -> str:
+        """Declare the introspection topic of a service; returns its name.
+
+        The topic is ``<service>/_service_event`` of type ``pkg/srv/Name_Event``, as
+        ``ros2 bag record --all-services`` records it; its schema is the ``_Event``
+        message's own definition (:func:`~.schemas.msgdef`).
+        """
         from hlwnet_ros.middleware.msg_types import normalize
-        from hlwnet_ros.middleware.qos import SERVICES
-        base = normalize(srv_type, 'srv')
-        request, response = service_topics(service_name)
-        self.add_topic(request, schemas.service_half_alias(base, '_Request'), SERVICES)
-        self.add_topic(response, schemas.service_half_alias(base, '_Response'), SERVICES)
-        return request, response
+        from hlwnet_ros.middleware.service_introspection import event_qos, event_topic
+        topic = event_topic(service_name)
+        self.add_topic(topic, normalize(srv_type, 'srv') + '_Event', event_qos())
+        return topic
 
     def _schema_id(self, typename):
         sid = self._schemas.get(typename)

@@ -85,7 +85,8 @@ def check_endpoints(probe, shape: GraphShape) -> list:
                     problems.append(f'{ep.name}: {problem}')
         checks.append(Check(node, 'endpoints', not problems, '; '.join(problems)))
         clock = [i for i in _infos(probe, _clock_ep()) if i['node_name'] == node]
-        ok = bool(clock) and (clock[0]['qos'] is None or not clock[0]['qos'].reliable)
+        # the recorder has a second, reliable, reader: the bag's
+        ok = any(i['qos'] is None or not i['qos'].reliable for i in clock)
         checks.append(Check(node, 'use_sim_time: reads /clock', ok,
                             '' if ok else 'no best-effort /clock reader'))
     return checks

@@ -24,7 +24,7 @@ class GraphShape:
     aps_need_snapshot: bool
     recorder: bool = True
     bag: bool = False
-    """The recorder also records a bag (its raw readers and service taps)."""
+    """The recorder also records a bag (its raw readers; the APs' service events)."""
 
     @classmethod
     def of(cls, params, recorder: bool = True, bag: bool = False) -> 'GraphShape':
@@ -65,9 +65,20 @@ def _sub(name, qos=None, type_=None):
     return Endpoint('sub', name, type_ or T.TYPES[name], qos or T.QOS[name])
 
 
+def _services(a):
+    return ((T.admit_service(a), T.ADMIT_TYPE), (T.release_service(a), T.RELEASE_TYPE),
+            (T.interval_service(a), T.INTERVAL_TYPE))
+
+
+def _service_events(kind, service, srv_type):
+    """The ``<service>/_service_event`` endpoint of a service (UE clients add theirs lazily)."""
+    from hlwnet_ros.middleware.service_introspection import event_qos, event_topic
+    return Endpoint(kind, event_topic(service), srv_type + '_Event', event_qos())
+
+
 def node_endpoints(node: str, shape: GraphShape) -> list:
     """The endpoints node ``node`` (``room_sim``, ``ap_3``, ``ue_7``, ...) must have."""
-    clock = [_sub(T.CLOCK)]  # every node runs with use_sim_time:=true
+    clock = [_sub(T.CLOCK, T.CLOCK_READER_QOS)]  # every node runs with use_sim_time:=true
     topo = [_sub(T.TOPOLOGY)]
     if node == T.SIM_NODE:
         out = [_pub(T.CLOCK), _pub(T.TOPOLOGY), _pub(T.SNAPSHOT), _pub(T.THROUGHPUT),
@@ -83,6 +94,8 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
                Endpoint('srv', T.admit_service(a), T.ADMIT_TYPE),
                Endpoint('srv', T.release_service(a), T.RELEASE_TYPE),
                Endpoint('srv', T.interval_service(a), T.INTERVAL_TYPE)]
+        if shape.bag:  # service introspection (middleware.service_introspection)
+            out += [_service_events('pub', name, srv) for name, srv in _services(a)]
         return out + ([_sub(T.SNAPSHOT)] if shape.aps_need_snapshot else []) + topo + clock
     if node.startswith('ue_'):
         k = int(node[3:])
@@ -104,6 +117,8 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
             out += [_sub(T.channel_state(k), rec, T.CHANNEL_STATE_TYPE)
                     for k in range(shape.n_ues)]
             out += [_sub(T.UES_DONE, rec)]  # /hlwnet/metrics: the recorder writes its own
+            out += [_service_events('sub', name, srv) for a in range(shape.n_aps)
+                    for name, srv in _services(a)]
         return out + ([_sub(T.ASSIGNMENT, rec)] if shape.controlled else []) + clock
     raise ValueError(f'no such node in the graph: {node!r}')
 

@@ -73,10 +73,18 @@ class AccessPoint(GraphNodeMixin, Node):
                                                topics.AP_STATE_QOS)
         self._admit_type = self.srv_type(topics.ADMIT_TYPE)
         release = self.srv_type(topics.RELEASE_TYPE)
-        self.create_service(self._admit_type, topics.admit_service(self.ap_id), self.on_admit)
-        self.create_service(release, topics.release_service(self.ap_id), self.on_release)
-        self.create_service(self.srv_type(topics.INTERVAL_TYPE),
-                            topics.interval_service(self.ap_id), self.on_interval)
+        services = [
+            self.create_service(self._admit_type, topics.admit_service(self.ap_id),
+                                self.on_admit),
+            self.create_service(release, topics.release_service(self.ap_id), self.on_release),
+            self.create_service(self.srv_type(topics.INTERVAL_TYPE),
+                                topics.interval_service(self.ap_id), self.on_interval)]
+        if params.expect_recorder and self.declare_parameter(
+                'output_dir', '', "the run's folder: with a bag recorded there, the services "
+                "publish their calls on <service>/_service_event ('' = no bag)").value:
+            from hlwnet_ros.middleware.service_introspection import configure
+            for service in services:
+                configure(self, service)
         from hlwnet_ros.middleware.validation import message_validator
         self.pf = params.scenario.allocation == 'pf'
         self.rt_event_driven = params.realtime and not self.pf

@@ -28,20 +28,21 @@ class ServiceCalls:
     Args:
         node: the middleware node.
         timeout_s: seconds a call may take from :meth:`call` to its reply.
-        request_readers: readers a new client's request writer should match before its first
-            call: the server plus the recorder's service tap (2 when a bag is recorded), so
-            the bag has every call; waited for at most ``tap_grace_s`` after the server.
-        tap_grace_s: seconds to wait for the extra readers (a lost recorder stalls nothing).
+        introspect: a bag is recorded: each client publishes its calls on
+            ``<service>/_service_event`` (:mod:`~hlwnet_ros.middleware.service_introspection`)
+            and waits before its first call until a reader of that topic (the recorder) is
+            there, so the bag has every call; at most ``tap_grace_s`` after the server.
+        tap_grace_s: seconds to wait for the recorder (a lost recorder stalls nothing).
         on_busy: ``on_busy(True)`` when a call goes out with none in flight, ``on_busy(False)``
             when the last reply is in (or given up) and its ``on_done`` has run; e.g.
             :meth:`.priority.CallBoost.set`.
     """
 
-    def __init__(self, node, timeout_s: float, request_readers: int = 1,
+    def __init__(self, node, timeout_s: float, introspect: bool = False,
                  tap_grace_s: float = 2.0, on_busy=None):
         self.node = node
         self.timeout_s = timeout_s
-        self.request_readers = request_readers
+        self.introspect = introspect
         self.tap_grace_s = tap_grace_s
         self._server_ready_at = {}
         self._clients = {}
@@ -56,7 +57,10 @@ class ServiceCalls:
     def client(self, srv_type, name):
         """The client of service ``name`` (created on first use)."""
         if name not in self._clients:
-            self._clients[name] = self.node.create_client(srv_type, name)
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+            if self.introspect:
+                from hlwnet_ros.middleware.service_introspection import configure
+                configure(self.node, client)
         return self._clients[name]
 
     def all_ready(self) -> bool:
@@ -64,8 +68,7 @@ class ServiceCalls:
         for name, client in self._clients.items():
             if name in self._seen_ready:
                 continue
-            if not client.service_is_ready() or \
-                    _request_matches(client) < self.request_readers:
+            if not client.service_is_ready() or not self._recorder_ready(name, client):
                 return False
             self._seen_ready.add(name)
         return True
@@ -91,7 +94,7 @@ class ServiceCalls:
         if not call.client.service_is_ready():
             return False
         first = self._server_ready_at.setdefault(call.name, time.monotonic())
-        if _request_matches(call.client) < self.request_readers and \
+        if not self._recorder_ready(call.name, call.client) and \
                 time.monotonic() - first < self.tap_grace_s:
             return False
         self._seen_ready.add(call.name)
@@ -149,15 +152,17 @@ class ServiceCalls:
         self.timeouts += 1
         call.on_done(None)
 
+    def _recorder_ready(self, name, client) -> bool:
+        """Whether the client's introspection events have a reader (or none are sent)."""
+        if not self.introspect:
+            return True
+        events = getattr(client, 'introspection', None)
+        if events is not None:  # Cyclone DDS: the event writer's own matches
+            return events.matched() > 0
+        from hlwnet_ros.middleware.service_introspection import event_topic
+        return self.node.count_subscribers(event_topic(name)) > 0  # rclpy: discovery
+
     @property
     def busy(self) -> bool:
         """Whether calls are waiting or in flight."""
         return bool(self._waiting or self._in_flight)
-
-
-def _request_matches(client) -> int:
-    """Readers matched by the client's request writer (Cyclone DDS backend; else large)."""
-    io = getattr(client, '_io', None)
-    if io is None:
-        return 1 << 30  # rclpy: no access to the writer; do not wait
-    return io.writer.get_publication_matched_status().current_count

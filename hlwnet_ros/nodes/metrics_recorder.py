@@ -13,10 +13,10 @@ Recording hook: every received message also goes to each sink added with
 :meth:`MetricsRecorder.add_sink` as ``sink.write(topic, msg, receive_ns)``; sinks are
 closed (``sink.close()``) before the summary is written. With an ``output_dir`` the node
 records the whole run into a bag there (:func:`~hlwnet_ros.bags.graph_recording.record_graph`:
-every topic and the AP services' traffic) and adds the bag's ``messages``,
+every topic and the AP services' introspection events) and adds the bag's ``messages``,
 ``messages_by_topic``, ``lost_messages`` and ``lost_messages_by_topic`` to the summary; it
-subscribes to ``/hlwnet/throughput`` (which room_sim waits for before step 0) only once the
-bag's service taps have matched their servers, so the bag has every call. The summary also
+subscribes to ``/hlwnet/throughput`` (which room_sim waits for before step 0) only once it
+has discovered every AP's event publishers, so the bag has every call. The summary also
 has ``signalling_latency_ms`` / ``signalling_latency_sim_ms`` (per handover leg, p50/p90/p99;
 see :mod:`.signalling_latency`), ``signalling_attempts`` (handovers measured) and
 ``initial_associations``.
@@ -36,7 +36,7 @@ from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.run_params import declare_run_params
 
 SUMMARY_FILE = 'summary.json'
-TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the bag's service taps
+TAP_MATCH_WAIT_S = 60.0  # s; longest hold of the start for the APs' event publishers
 REALTIME_GRACE_S = 0.5
 """Realtime: seconds after the last step's throughput for the last events to come in."""
 LOCKSTEP_QUIET_S = 0.2
@@ -79,9 +79,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self._bag = None
         if self.output_dir:
             from hlwnet_ros.bags.graph_recording import record_graph
-            taps = hasattr(getattr(self, 'context', None), 'add_handler')  # Cyclone only
-            self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps,
-                                     services=taps)
+            self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps)
         self._armed_by = time.monotonic() + TAP_MATCH_WAIT_S
         self._throughput_sub = None
         self._arm()
@@ -110,16 +108,16 @@ class MetricsRecorder(GraphNodeMixin, Node):
                                  raw=True)
 
     def _arm(self) -> None:
-        """Subscribe to the throughput once the bag's service taps matched their servers.
+        """Subscribe to the throughput once every AP's service events can be recorded.
 
         room_sim starts step 0 only when this reader is there, so the bag has every call
-        and reply; after ``TAP_MATCH_WAIT_S`` it goes on without the missing taps.
+        and reply; after ``TAP_MATCH_WAIT_S`` it goes on without the missing ones.
         """
         if self._throughput_sub is not None:
             return
         if self._bag is not None and time.monotonic() < self._armed_by:
-            from hlwnet_ros.bags.graph_recording import taps_unmatched
-            if taps_unmatched(self):
+            from hlwnet_ros.bags.graph_recording import services_unmatched
+            if services_unmatched(self):
                 return
         self._throughput_sub = self.create_subscription(
             topics.TYPES[topics.THROUGHPUT], topics.THROUGHPUT,

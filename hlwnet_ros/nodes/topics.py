@@ -44,7 +44,10 @@ INTERVAL_TYPE = f'{PKG}/srv/GetUpdateInterval'
 #: throughput is written keep-all too: in realtime the simulator does not wait for the
 #: recorder, and a keep-last writer would drop the steps a busy recorder had not acked.
 QOS = {
-    CLOCK: BEST_EFFORT_CLOCK,
+    # reliable: the recorder reads it reliably, so the bag has one Clock per step (a
+    # best-effort writer lost 8 of 200 in a 6-UE lockstep run); rclpy's time source reads
+    # it best-effort (CLOCK_READER_QOS), which matches a reliable writer
+    CLOCK: RELIABLE_KEEP_ALL,
     TOPOLOGY: TRANSIENT_LOCAL_TOPOLOGY,
     SNAPSHOT: RELIABLE(10),
     THROUGHPUT: RELIABLE_KEEP_ALL,
@@ -55,6 +58,8 @@ QOS = {
     UES_DONE: RELIABLE_KEEP_ALL,
     METRICS: RELIABLE(10),
 }
+#: What a node's time source reads ``/clock`` with (rclpy's TimeSource profile).
+CLOCK_READER_QOS = BEST_EFFORT_CLOCK
 CHANNEL_STATE_QOS = RELIABLE(10)
 AP_STATE_QOS = RELIABLE(10)
 #: What the recorder reads with: everything keep-all, so bursts are never overwritten.

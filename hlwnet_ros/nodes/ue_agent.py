@@ -80,13 +80,13 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self._others_due = np.zeros(params.n_ues, dtype=np.int64)
         self._make_endpoints()
         bag = params.expect_recorder and bool(self.declare_parameter(
-            'output_dir', '', "the run's folder: the recorder taps the services into a bag "
-            "there ('' = no bag)").value)
+            'output_dir', '', "the run's folder: with a bag recorded there, the clients "
+            "publish their calls on <service>/_service_event ('' = no bag)").value)
         self.boost = None
         if params.realtime:  # the reply legs are timed: wait for them under SCHED_FIFO
             from hlwnet_ros.nodes.priority import CallBoost
             self.boost = CallBoost()
-        self.calls = ServiceCalls(self, params.service_timeout_s, request_readers=1 + bag,
+        self.calls = ServiceCalls(self, params.service_timeout_s, introspect=bag,
                                   on_busy=self.boost.set if self.boost else None)
         self.signalling = HandoverSignalling(self, self.calls, self.event_pub, self.ue,
                                              realtime=params.realtime)

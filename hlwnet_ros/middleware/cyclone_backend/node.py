@@ -144,6 +144,7 @@ class Node(GraphWaitMixin):
                       self.resolve_service_name(srv_name), callback)
         self._entities.append(srv)
         self._register(readers=[srv.gids[0]], writers=[srv.gids[1]])
+        srv.introspection.on_writer = lambda gid: self._register(writers=[gid])
         return srv
 
     def create_client(self, srv_type, srv_name):
@@ -152,6 +153,7 @@ class Node(GraphWaitMixin):
                      self.resolve_service_name(srv_name))
         self._entities.append(cli)
         self._register(readers=[cli.gids[0]], writers=[cli.gids[1]])
+        cli.introspection.on_writer = lambda gid: self._register(writers=[gid])
         return cli
 
     def create_timer(self, timer_period_sec, callback):

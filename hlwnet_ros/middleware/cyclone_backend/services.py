@@ -23,9 +23,12 @@ from cyclonedds.sub import DataReader
 from hlwnet_ros.middleware.cdr import ENCAPSULATION_LE, CdrError
 from hlwnet_ros.middleware.cyclone_backend.entities import (ANY_STATE, TAKE_BATCH, dds_qos,
                                                             gid_of, write_bytes)
+from hlwnet_ros.middleware.cyclone_backend.introspection import EventWriter, header_gid_and_seq
 from hlwnet_ros.middleware.futures import Future
 from hlwnet_ros.middleware.names import dds_service_topics
 from hlwnet_ros.middleware.qos import SERVICES
+from hlwnet_ros.middleware.service_introspection import (REQUEST_RECEIVED, REQUEST_SENT,
+                                                         RESPONSE_RECEIVED, RESPONSE_SENT)
 
 HEADER = struct.Struct('<Qq')
 BODY_OFFSET = 4 + HEADER.size
@@ -122,8 +125,13 @@ class Service:
         self._reply_readers_seen = set()
         self._match_counts = None
         self._held = []
+        self.introspection = EventWriter(ctx, srv_type, fq_name)
         self._key = ctx.add_handler(self._io.condition, self._on_requests)
         ctx.add_service(self)
+
+    def configure_introspection(self, clock, service_event_pub_qos, introspection_state):
+        """Publish this server's events (rclpy's method) on ``<service>/_service_event``."""
+        self.introspection.configure(clock, service_event_pub_qos, introspection_state)
 
     @property
     def gids(self):
@@ -142,6 +150,8 @@ class Service:
             self._logger.warn(f'dropped a malformed request on {self.service_name}: {exc}',
                               throttle_duration_sec=1.0)
             return
+        if self.introspection.on:
+            self.introspection.publish(REQUEST_RECEIVED, *header_gid_and_seq(data), request)
         try:
             response = self.callback(request, self.srv_type.Response())
             if type(response) is not self.srv_type.Response:
@@ -157,6 +167,8 @@ class Service:
         buf += data[4:BODY_OFFSET]
         response.serialize_into(buf)
         self.served += 1
+        if self.introspection.on:
+            self.introspection.publish(RESPONSE_SENT, *header_gid_and_seq(data), response)
         if self._client_ready(publication):
             write_bytes(self._io.writer._ref, bytes(buf), self.service_name)
         else:
@@ -227,6 +239,7 @@ class Client:
         self._seq = 0
         self._pending = {}
         self._ctx = ctx
+        self.introspection = EventWriter(ctx, srv_type, fq_name)
         self._key = ctx.add_handler(self._io.condition, self._on_replies)
         self._waking = True
         # Every reply of the service reaches every client of it (ROS 2's design): an idle
@@ -248,6 +261,10 @@ class Client:
         """(reply reader gid, request writer gid)."""
         return self._io.gids
 
+    def configure_introspection(self, clock, service_event_pub_qos, introspection_state):
+        """Publish this client's events (rclpy's method) on ``<service>/_service_event``."""
+        self.introspection.configure(clock, service_event_pub_qos, introspection_state)
+
     def call_async(self, request) -> Future:
         """Send ``request``; the future completes (from the spin loop) with the response."""
         if type(request) is not self.srv_type.Request:
@@ -267,6 +284,9 @@ class Client:
             del self._pending[self._seq]
             self._set_waking(bool(self._pending))
             future.set_exception(exc)
+            return future
+        if self.introspection.on:
+            self.introspection.publish(REQUEST_SENT, *header_gid_and_seq(buf), request)
         return future
 
     def _on_replies(self):
@@ -276,6 +296,8 @@ class Client:
                 continue
             (seq,) = struct.unpack_from('<q', data, 12)
             future = self._pending.pop(seq, None)
+            if self.introspection.on:  # rcl: on every reply taken, awaited or not
+                self._introspect_reply(data)
             if future is None or future.done():
                 continue
             try:
@@ -287,6 +309,13 @@ class Client:
                                    throttle_duration_sec=1.0)
         if not self._pending:
             self._set_waking(False)
+
+    def _introspect_reply(self, data) -> None:
+        try:
+            response = self.srv_type.Response.deserialize(data, BODY_OFFSET)
+        except CdrError:
+            return  # reported through the future
+        self.introspection.publish(RESPONSE_RECEIVED, *header_gid_and_seq(data), response)
 
     def service_is_ready(self) -> bool:
         """Whether a server's request reader and reply writer are both matched."""
