@@ -14,7 +14,7 @@ from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, EXIT_FAILED, RunOptions, run_graph
 from hlwnet_ros.scenario import load_scenario
 
-from graph_checks import kill_at_step
+from graph_checks import bag_problems, kill_at_step
 
 SMALL = load_scenario('ji2024', ['lifi_grid=1'])
 
@@ -31,6 +31,7 @@ def test_separate_processes_equal_the_engine(domain, tmp_path):
         'room_sim', 'access_point', 'ue_agent', 'lb_controller', 'metrics_recorder'}
     assert all(n['exit_code'] == 0 for n in graph['nodes'].values())
     assert (tmp_path / 'run' / 'logs' / 'ue_3.log').is_file()
+    assert bag_problems(tmp_path / 'run', cfg.n_steps, cfg.scenario.step_s) == []
 
 
 def _small(policy='sss-ttt', ues=1, duration=1.0):

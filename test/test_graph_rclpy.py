@@ -22,6 +22,8 @@ from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.middleware import backend
 from hlwnet_ros.scenario import PRESETS
 
+from graph_checks import bag_problems
+
 pytestmark = pytest.mark.skipif(not backend.rclpy_available(),
                                 reason='the ROS 2 Jazzy wheels and hlwnet_msgs are not built '
                                        '(make venv)')
@@ -67,5 +69,8 @@ def test_lockstep_graph_on_rclpy_equals_the_engine(domain, tmp_path, msnn_dir, p
     assert graph['processes'] == 17 + ues + 2 + (policy == 'gt')
     sim = graph['room_sim']
     assert sim['association_mismatches'] == sim['effect_mismatches'] == 0
+    # the bag: every step's /clock, the final Metrics, rclpy's own introspection events
+    assert bag_problems(tmp_path / 'run', cfg.n_steps, cfg.scenario.step_s) == []
+    assert summary['lost_messages'] == 0
     if 17 + ues + 2 + 1 > 32:  # past what Fast DDS's LOCALHOST holds: the loopback profile
         assert (tmp_path / 'run' / 'dds' / 'fastdds_loopback.xml').is_file()

@@ -15,7 +15,7 @@ from hlwnet_ros.cli.main import main as hlwnet
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.signalling_latency import LEGS, SignallingLatency
 
-from graph_checks import open_with_rosbags
+from graph_checks import bag_problems, open_with_rosbags
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -39,7 +39,8 @@ def test_a_composed_run_records_a_complete_bag(domain, tmp_path, capsys):
     assert summary['lost_messages'] == 0 and summary['lost_messages_by_topic'] == {}
     by_topic = summary['messages_by_topic']
     assert by_topic[topics.THROUGHPUT] == 100 and by_topic['/ue_5/channel_state'] == 100
-    assert by_topic['/ap_16/get_update_interval/request'] >= 1
+    assert by_topic['/ap_16/get_update_interval/_service_event'] >= 4
+    assert bag_problems(out, 100, 0.01) == []
     assert summary['messages'] == sum(by_topic.values()) == open_with_rosbags(out)
     assert_latency_table(summary['signalling_latency_ms'])
     assert_latency_table(summary['signalling_latency_sim_ms'])

@@ -46,9 +46,8 @@ def test_all_ready_waits_for_a_reader_of_the_introspection_events(mw):
                        10.0)
     assert not calls.all_ready()  # no reader of /ap_0/get_update_interval/_service_event
     rec = mw.Node('metrics_recorder', argv=[])
-    rec.create_subscription(srv.Event if hasattr(srv, 'Event') else srv.event_typename,
-                            event_topic('/ap_0/get_update_interval'), lambda m: None,
-                            RELIABLE_KEEP_ALL)
+    rec.create_subscription(srv.Event, event_topic('/ap_0/get_update_interval'),
+                            lambda m: None, RELIABLE_KEEP_ALL)
     assert ue.wait_for(lambda: calls.all_ready(), 10.0)
 
 

@@ -34,8 +34,14 @@ def share_dirs():
 
 
 def rosidl_hash(type_name: str) -> str:
-    """The RIHS01 hash rosidl generated for ``pkg/msg/Name`` (from its ``.json``)."""
+    """The RIHS01 hash rosidl generated for ``pkg/msg/Name`` (from its ``.json``).
+
+    A service's messages (``pkg/srv/Name_Event`` ...) are in the service's ``Name.json``.
+    """
     pkg, kind, name = type_name.split('/')
+    if kind == 'srv':
+        name = name.rsplit('_', 1)[0] if name.endswith(('_Request', '_Response', '_Event')) \
+            else name
     for share in share_dirs():
         path = share / pkg / kind / f'{name}.json'
         if path.is_file():
@@ -120,36 +126,66 @@ def test_every_message_of_a_bag_deserializes_with_rclpy(cyclone_bag):
     mcap_file = next(cyclone_bag.glob('*.mcap'))
     got = run_ros_script(DESERIALIZE_ALL, mcap_file)
     topics = message_topics(cyclone_bag)
-    service_halves = sorted(t for t, (typ, _, _) in topics.items()
-                            if typ.endswith(('_Request', '_Response')))
-    # the service taps' types are not rosidl names yet (hlwnet_msgs/msg/X_Request)
-    failures = [f for f in got['failures']
-                if not f.split(':')[0].endswith(('_Request', '_Response'))]
-    assert failures == []
-    decoded = {t: n for t, n in got['counts'].items() if t not in service_halves}
-    expected = {t: n for t, (_, _, n) in topics.items() if t not in service_halves}
-    assert decoded == expected
-    assert sum(decoded.values()) > 1000 and '/hlwnet/topology' in decoded
+    assert got['failures'] == []
+    expected = {t: n for t, (_, _, n) in topics.items() if n}
+    assert got['counts'] == expected
+    assert sum(expected.values()) > 1000 and '/hlwnet/topology' in expected
+    assert sum(n for t, n in expected.items() if t.endswith('/_service_event')) >= 4
 
 
 def test_bag_type_hashes_are_rosidls(cyclone_bag):
     """(c) metadata.yaml's and the MCAP channels' RIHS01 hashes equal rosidl's."""
     from mcap.reader import make_reader
     topics = message_topics(cyclone_bag)
-    checked = 0
+    checked = events = 0
     for topic, (type_name, type_hash, _) in topics.items():
-        if type_name.endswith(('_Request', '_Response')):
-            continue
         assert type_hash == rosidl_hash(type_name), topic
         checked += 1
+        events += topic.endswith('/_service_event')
+        if topic.endswith('/_service_event'):  # as ros2 bag record --all-services names it
+            assert type_name.startswith('hlwnet_msgs/srv/') and type_name.endswith('_Event')
     with open(next(cyclone_bag.glob('*.mcap')), 'rb') as fh:
         summary = make_reader(fh).get_summary()
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
-        if schema.name.endswith(('_Request', '_Response')):
-            continue
         assert channel.metadata['topic_type_hash'] == rosidl_hash(schema.name), channel.topic
-    assert checked >= 10
+    assert checked >= 10 and events == 3 * 17
+
+
+EVENT_BYTES = '''
+import json, sys
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message, serialize_message
+import hlwnet_msgs.srv as srv
+out = {'events': 0, 'differ': [], 'types': {}}
+with open(sys.argv[1], 'rb') as fh:
+    for schema, channel, message in make_reader(fh).iter_messages():
+        if not channel.topic.endswith('/_service_event'):
+            continue
+        event = deserialize_message(message.data, getattr(srv, schema.name.split('/')[2]))
+        again = serialize_message(event)
+        ours = bytes(message.data)
+        # rclpy leaves its padding bytes unset (garbage); ours are 0
+        if len(again) != len(ours) or any(a != b and b != 0 for a, b in zip(again, ours)):
+            out['differ'].append(channel.topic)
+        shape = (int(event.info.event_type), len(event.request), len(event.response))
+        key = ' '.join(map(str, shape))
+        out['types'][key] = out['types'].get(key, 0) + 1
+        out['events'] += 1
+print(json.dumps(out))
+'''
+
+
+def test_service_events_of_the_cyclone_backend_are_rclpys_bytes(cyclone_bag):
+    """The Cyclone backend's introspection events: rclpy re-serializes them to the same bytes.
+
+    Each call gives four events (REQUEST_SENT/RECEIVED with the request, RESPONSE_SENT/
+    RECEIVED with the response), as rcl's introspection in the CONTENTS state.
+    """
+    got = run_ros_script(EVENT_BYTES, next(cyclone_bag.glob('*.mcap')))
+    assert got['differ'] == [] and got['events'] >= 4
+    calls = got['types']['0 1 0']
+    assert got['types'] == {'0 1 0': calls, '1 1 0': calls, '2 0 1': calls, '3 0 1': calls}
 
 
 def test_rosidl_classes_and_the_cyclone_cdr_agree(tmp_path):

@@ -61,14 +61,16 @@ def _writer(rec, topic):
 
 
 def _service_events(node, rec, n_aps, t):
+    import hlwnet_ros.middleware as mw
     watched = []
     for a in range(n_aps):
         for name, srv in ((t.admit_service(a), t.ADMIT_TYPE),
                           (t.release_service(a), t.RELEASE_TYPE),
                           (t.interval_service(a), t.INTERVAL_TYPE)):
             topic = rec.add_service(name, srv)
-            node.create_subscription(rec.typename_of(topic), topic, _writer(rec, topic),
-                                     t.RECORDER_QOS, raw=True)
+            event_type = mw.get_service_type(srv).Event  # the backend's class (rosidl's)
+            node.create_subscription(event_type, topic, _writer(rec, topic), t.RECORDER_QOS,
+                                     raw=True)
             watched.append((name, topic, t.ap_node(a)))
     node._hlwnet_service_events = watched
 

@@ -71,12 +71,14 @@ def dds_type_name(typename: str) -> str:
 
 
 class ServiceType:
-    """A service type: ``Request`` and ``Response`` classes, like an rclpy srv class."""
+    """A service type: ``Request``, ``Response`` and ``Event`` classes, like an rclpy srv class."""
 
-    def __init__(self, name, request, response, event_name, type_hash):
+    def __init__(self, name, request, response, event_name, type_hash, event=None):
         self.__srvtype__ = name
         self.Request = request
         self.Response = response
+        self.Event = event
+        """The service introspection message ``pkg/srv/Name_Event``."""
         self.event_typename = event_name
         self.type_hash = type_hash
 
@@ -188,7 +190,7 @@ class TypeRegistry:
                 raise HlwnetError(f'unknown service type {name!r}')
             srv = ServiceType(name, self.message_class(name + '_Request'),
                               self.message_class(name + '_Response'), name + '_Event',
-                              self.type_hash(name))
+                              self.type_hash(name), self.message_class(name + '_Event'))
             self._service_types[name] = srv
         return srv
 
