@@ -186,6 +186,29 @@ def test_seq_tracker_counts_gaps_per_publisher():
     assert (t.restarts, t.duplicates) == (1, 1)
 
 
+def test_service_events_count_losses_per_client_and_request_event():
+    """A missing REQUEST_RECEIVED is a loss; a missing response event (no reply) is not."""
+    reg = registry()
+    srv = 'hlwnet_msgs/srv/AdmitHandover'
+    event, info = reg.message_class(srv + '_Event'), reg.message_class(
+        'service_msgs/msg/ServiceEventInfo')
+    request = reg.message_class(srv + '_Request')
+    topic = '/ap_3/admit_handover/_service_event'
+    t = SeqTracker(reg)
+    assert t.add_topic(topic, srv + '_Event')
+    for client in (1, 2):
+        gid = np.array([client] + [0] * 15, dtype=np.uint8)
+        for seq in range(1, 6):
+            for kind in range(4):
+                if (client, seq, kind) in ((2, 3, 1), (1, 4, 2), (1, 4, 3)):
+                    continue  # client 2's third request never arrived; client 1's 4th: no reply
+                msg = event(info=info(event_type=kind, client_gid=gid, sequence_number=seq),
+                            request=[request(ue_id=client)] if kind < 2 else [])
+                t.observe(topic, msg.serialize())
+    assert t.report() == {'lost_messages': 1, 'lost_messages_by_topic': {topic: 1}}
+    assert t.publishers(topic) == 4  # (REQUEST_SENT, REQUEST_RECEIVED) x two clients
+
+
 @pytest.fixture
 def cyclone(monkeypatch, request):
     """The Cyclone DDS backend on this test's own domain."""
