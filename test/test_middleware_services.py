@@ -189,3 +189,93 @@ def test_service_in_a_second_process(mw, repo_root):
     finally:
         child.terminate()
         assert child.wait(10) == 0, child.stderr.read()
+
+
+def test_introspection_publishes_four_events_per_call(mw):
+    """CONTENTS: client and server publish REQUEST_SENT/RECEIVED with the request and
+    RESPONSE_SENT/RECEIVED with the response, one sequence number; METADATA: no contents;
+    OFF: nothing (rclpy's configure_introspection on rclpy, ours on Cyclone DDS).
+    """
+    from hlwnet_ros.middleware.qos import RELIABLE_KEEP_ALL
+    from hlwnet_ros.middleware.service_introspection import (ServiceIntrospectionState,
+                                                             configure, event_topic)
+    srv = mw.get_service_type(ADMIT)
+    ap, ue, rec = (mw.Node(name, argv=[]) for name in ('ap_3', 'ue_1', 'metrics_recorder'))
+    server = admit_server(ap, srv)
+    client = ue.create_client(srv, '/ap_3/admit_handover')
+    events = []
+    rec.create_subscription(srv.Event, event_topic('/ap_3/admit_handover'), events.append,
+                            RELIABLE_KEEP_ALL)
+    for node, entity in ((ap, server), (ue, client)):
+        configure(node, entity)
+    assert client.wait_for_service(5.0)
+    assert ue.wait_for(lambda: rec.count_publishers('/ap_3/admit_handover/_service_event')
+                       == 2 and len(rec.get_publishers_info_by_topic(
+                           '/ap_3/admit_handover/_service_event')) == 2, 10.0)
+    ue.wait_for(lambda: False, 0.5)  # discovered is not yet matched on every vendor
+
+    def call(ue_id):
+        future = client.call_async(srv.Request(ue_id=ue_id, to_ap=3, rate_mbps=2.0))
+        assert mw.spin_until_future_complete(ue, future, 5.0)
+    call(4)
+    assert rec.wait_for(lambda: len(events) >= 4, 10.0)
+    assert type(events[0]).__name__.endswith('AdmitHandover_Event')
+    by_type = {int(e.info.event_type): e for e in events}
+    assert sorted(by_type) == [0, 1, 2, 3] and len(events) == 4
+    assert {int(e.info.sequence_number) for e in events} == {1}
+    for kind in (0, 1):
+        assert len(by_type[kind].request) == 1 and len(by_type[kind].response) == 0
+        assert by_type[kind].request[0].ue_id == 4
+    for kind in (2, 3):
+        assert len(by_type[kind].request) == 0 and by_type[kind].response[0].accepted
+    for node, entity in ((ap, server), (ue, client)):
+        configure(node, entity, ServiceIntrospectionState.METADATA)
+    call(5)
+    assert rec.wait_for(lambda: len(events) >= 8, 10.0)
+    assert all(len(e.request) + len(e.response) == 0 for e in events[4:])
+    assert {int(e.info.sequence_number) for e in events[4:]} == {2}
+    for node, entity in ((ap, server), (ue, client)):
+        configure(node, entity, ServiceIntrospectionState.OFF)
+    call(6)
+    rec.wait_for(lambda: len(events) > 8, 1.0)
+    assert len(events) == 8
+
+
+@pytest.fixture
+def cyclone(monkeypatch, request):
+    """The Cyclone DDS backend on this test's own domain."""
+    from hlwnet_ros.middleware.testing import isolate
+    isolate(monkeypatch, request.node.name)
+    from hlwnet_ros.middleware import cyclone_backend as module
+    yield module
+    module.shutdown()
+
+
+def test_cyclone_events_are_the_event_messages_bytes(cyclone):
+    """The packed events equal the ``_Event`` class's serialization (every service, state)."""
+    import numpy as np
+
+    from hlwnet_ros.middleware.service_introspection import ServiceIntrospectionState as State
+    from hlwnet_ros.middleware.service_introspection import configure
+    mw = cyclone
+    node = mw.Node('ap_0', argv=[])
+    reg = node.context.registry
+    info_type = reg.message_class('service_msgs/msg/ServiceEventInfo')
+    time_type = reg.message_class('builtin_interfaces/msg/Time')
+    gid = bytes(range(16))
+    for name in reg.services:
+        srv = mw.get_service_type(name)
+        service = node.create_service(srv, '/' + name.split('/')[-1].lower(), lambda q, r: r)
+        events = service.introspection
+        for state in (State.CONTENTS, State.METADATA):
+            configure(node, service, state)
+            for kind in range(4):
+                msg = srv.Request(seq=9) if kind < 2 else srv.Response(seq=5)
+                ours = events.serialize(kind, gid, 77, msg)
+                sec, nanosec = np.frombuffer(ours[8:16], '<u4')  # the stamp it took
+                event = srv.Event(info=info_type(
+                    event_type=kind, stamp=time_type(sec=int(sec), nanosec=int(nanosec)),
+                    client_gid=np.frombuffer(gid, np.uint8), sequence_number=77))
+                if state == State.CONTENTS:
+                    setattr(event, 'request' if kind < 2 else 'response', [msg])
+                assert ours == event.serialize(), (name, state, kind)

@@ -13,10 +13,9 @@ bytes; the sequence number is the request's. ``METADATA`` sends the info alone.
 
 import struct
 
-import numpy as np
 from cyclonedds.pub import DataWriter
 
-from hlwnet_ros.middleware.clock import to_msg
+from hlwnet_ros.middleware.cdr import ENCAPSULATION_LE
 from hlwnet_ros.middleware.cyclone_backend.entities import dds_qos, gid_of, write_bytes
 from hlwnet_ros.middleware.names import dds_topic
 from hlwnet_ros.middleware.qos import as_qos
@@ -28,6 +27,12 @@ GID_SIZE = 16
 """``RMW_GID_STORAGE_SIZE`` of Jazzy."""
 
 _GUID = struct.Struct('<Qq')
+_INFO = struct.Struct('<B3xiI16s4xq')
+"""``ServiceEventInfo`` in CDR: event_type, stamp (sec, nanosec), client_gid, sequence_number."""
+_COUNT = struct.Struct('<I')
+_NONE = _COUNT.pack(0)
+_ONE = _COUNT.pack(1)
+_PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
 def header_gid_and_seq(data):
@@ -58,10 +63,6 @@ class EventWriter:
         """``on_writer(gid)`` when the writer is created (the node lists it in discovery)."""
         self._writer = None
         self._clock = None
-        reg = ctx.registry
-        self._event = reg.message_class(srv_type.event_typename)
-        self._info = reg.message_class('service_msgs/msg/ServiceEventInfo')
-        self._time = reg.message_class('builtin_interfaces/msg/Time')
 
     def configure(self, clock, qos, state) -> None:
         """Turn events on or off: rclpy's ``configure_introspection(clock, qos, state)``."""
@@ -89,12 +90,21 @@ class EventWriter:
 
     def publish(self, event_type, gid, seq, message) -> None:
         """Publish one event; ``message`` is the request or the response it concerns."""
-        info = self._info(event_type=event_type, client_gid=np.frombuffer(gid, np.uint8),
-                          sequence_number=seq, stamp=to_msg(self._clock.now(), self._time))
-        event = self._event(info=info)
-        if self.state == ServiceIntrospectionState.CONTENTS:
-            if event_type in REQUEST_EVENTS:
-                event.request = [message]
-            else:
-                event.response = [message]
-        write_bytes(self._writer._ref, event.serialize(), self.topic_name)
+        write_bytes(self._writer._ref, self.serialize(event_type, gid, seq, message),
+                    self.topic_name)
+
+    def serialize(self, event_type, gid, seq, message) -> bytes:
+        """The event's CDR (packed directly: the message classes cost 3x as much)."""
+        sec, nanosec = divmod(self._clock.now(), 1_000_000_000)
+        buf = bytearray(ENCAPSULATION_LE)
+        buf += _INFO.pack(event_type, sec, nanosec, gid, seq)
+        if self.state != ServiceIntrospectionState.CONTENTS:
+            buf += _NONE + _NONE
+        elif event_type in REQUEST_EVENTS:
+            buf += _ONE
+            message.serialize_into(buf)  # aligned from the encapsulation header, as CDR is
+            buf += _PAD[len(buf) % 4] + _NONE
+        else:
+            buf += _NONE + _ONE
+            message.serialize_into(buf)
+        return bytes(buf)
