@@ -151,7 +151,18 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                 for sub, n in want_writers if sub.get_publisher_count() < n]
         out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
                 for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
+        if rec and not out and not self._recorder_reads_throughput():
+            # the count above may be another reader's (a ROS tool's): the recorder arms its
+            # throughput reader only once it can record every call, so wait for that one
+            out.append(f'the reader of {topics.THROUGHPUT} (metrics_recorder)')
         return out
+
+    def _recorder_reads_throughput(self) -> bool:
+        for info in self.get_subscriptions_info_by_topic(topics.THROUGHPUT):
+            name = info['node_name'] if isinstance(info, dict) else info.node_name
+            if name == topics.RECORDER_NODE:
+                return True
+        return False
 
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
