@@ -192,9 +192,11 @@ def test_service_in_a_second_process(mw, repo_root):
 
 
 def test_introspection_publishes_four_events_per_call(mw):
-    """CONTENTS: client and server publish REQUEST_SENT/RECEIVED with the request and
-    RESPONSE_SENT/RECEIVED with the response, one sequence number; METADATA: no contents;
-    OFF: nothing (rclpy's configure_introspection on rclpy, ours on Cyclone DDS).
+    """Four events per call; METADATA: no contents; OFF: none.
+
+    CONTENTS: client and server publish REQUEST_SENT/RECEIVED with the request and
+    RESPONSE_SENT/RECEIVED with the response, one sequence number (rclpy's
+    configure_introspection on rclpy, ours on Cyclone DDS).
     """
     from hlwnet_ros.middleware.qos import RELIABLE_KEEP_ALL
     from hlwnet_ros.middleware.service_introspection import (ServiceIntrospectionState,
