@@ -152,6 +152,10 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                 for sub, n in want_writers if sub.get_publisher_count() < n]
         out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
                 for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
+        if rec and not out and not self._recorder_reads_throughput():
+            # the count above may be another reader's (a ROS tool's): the recorder arms its
+            # throughput reader only once it can record every call, so wait for that one
+            out.append(f'the reader of {topics.THROUGHPUT} (metrics_recorder)')
         return out
 
     def _graph_readers(self, pub, want: int) -> int:
@@ -169,6 +173,10 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                                         self.get_subscriptions_info_by_topic(pub.topic_name))
                    if name not in ours and name != UNKNOWN_NODE]
         return count - len(foreign)
+
+    def _recorder_reads_throughput(self) -> bool:
+        return any(endpoint_node_name(info) == topics.RECORDER_NODE
+                   for info in self.get_subscriptions_info_by_topic(topics.THROUGHPUT))
 
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
