@@ -46,10 +46,9 @@ def _pyplot():
 
 
 def ap_colours(n_aps):
-    """(n_aps, 4) RGBA colour of each AP (tab20 order)."""
-    from matplotlib import colormaps
-    cmap = colormaps['tab20']
-    return np.array([cmap(i % 20) for i in range(n_aps)])
+    """(n_aps, 4) RGBA colour of each AP: the markers' identity palette (:mod:`.palette`)."""
+    from hlwnet_ros.viz.palette import ap_rgba
+    return np.array(ap_rgba(n_aps))
 
 
 def _host_colours(record, hosts):
