@@ -38,6 +38,7 @@ NODE_EXECUTABLES = [
     'ue_agent = hlwnet_ros.nodes.ue_agent:main',
     'lb_controller = hlwnet_ros.nodes.lb_controller:main',
     'metrics_recorder = hlwnet_ros.nodes.metrics_recorder:main',
+    'visualizer = hlwnet_ros.nodes.visualizer:main',
     'hlwnet_compose = hlwnet_ros.graph.compose:main',
 ]
 

@@ -28,8 +28,9 @@ def msnn_dir(tmp_path_factory):
     return placeholder_msnn(tmp_path_factory.mktemp('msnn'), PRESETS['ji2024'])
 
 
-def _run(cfg, out):
-    outcome = run_graph(cfg, RunOptions(out_dir=str(out), compose=True, step_timeout_s=20.0),
+def _run(cfg, out, markers=True):
+    outcome = run_graph(cfg, RunOptions(out_dir=str(out), compose=True, step_timeout_s=20.0,
+                                        markers=markers),
                         log=lambda text: None)
     assert outcome.exit_code == 0, outcome.message
     return outcome.summary
@@ -37,10 +38,10 @@ def _run(cfg, out):
 
 @pytest.mark.parametrize('policy, interval, seed', CASES)
 def test_lockstep_graph_equals_the_engine(domain, tmp_path, msnn_dir, policy, interval, seed):
-    """6 UEs over 2 s at 3 m/s: the summary is the engine's."""
+    """6 UEs over 2 s at 3 m/s: the summary is the engine's (gt without the markers)."""
     cfg = RunConfig(policy=policy, interval_s=interval, ues=6, speed_mps=3.0, duration_s=2.0,
                     seed=seed, policy_options={'msnn_models': str(msnn_dir)})
-    summary = _run(cfg, tmp_path / 'run')
+    summary = _run(cfg, tmp_path / 'run', markers=policy != 'gt')
     assert differences(summary, engine_summary(cfg)) == []
     graph = summary['graph']
     assert graph['complete'] and graph['steps_recorded'] == 200 and not graph['nodes_lost']

@@ -268,7 +268,8 @@ def test_a_plain_rclpy_node_follows_a_cyclone_graph(tmp_path, monkeypatch):
             assert 0 < got['counts'].get(topic, 0) <= cfg.n_steps, topic
             continue
         assert got['counts'].get(topic, 0) == recorded, topic
-        if topic not in (t.FEEDBACK, t.HANDOVER_EVENTS, t.STEP_DONE, t.UES_DONE):
+        if topic not in (t.FEEDBACK, t.HANDOVER_EVENTS, t.STEP_DONE, t.UES_DONE) and \
+                type_name.startswith(t.PKG):  # the standard types (markers) have no seq
             # one writer: its seq runs 1, 2, 3, ... without a gap
             assert got['seqs'].get(topic, []) == list(range(1, recorded + 1)), topic
     expected_nodes = {'/room_sim', '/metrics_recorder', *(f'/ap_{a}' for a in range(17)),

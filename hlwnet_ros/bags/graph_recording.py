@@ -18,7 +18,8 @@ from hlwnet_ros.bags.sink import BagSink
 from hlwnet_ros.bags.writer import BagRecorder
 
 
-def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) -> BagSink:
+def record_graph(node, path, n_ues, n_aps, services=True, visualizer=False,
+                 **recorder_options) -> BagSink:
     """Record the run the recorder ``node`` follows into the bag folder ``path``.
 
     Args:
@@ -27,6 +28,8 @@ def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) ->
         n_ues: UEs of the run.
         n_aps: APs of the run.
         services: also tap every AP's services (Cyclone DDS backend only).
+        visualizer: also record the visualizer's topics (markers, poses, satisfaction);
+            ``sink.last_frame_ns`` is then the sim stamp of the last ``/hlwnet/ue_poses``.
         **recorder_options: passed to :class:`~.writer.BagRecorder`.
 
     Returns:
@@ -42,10 +45,14 @@ def record_graph(node, path, n_ues, n_aps, services=True, **recorder_options) ->
     # /hlwnet/metrics is the recorder's own: it writes each one as it publishes it
     raw = {t.CLOCK: t.CLOCK_TYPE, t.UES_DONE: t.TYPES[t.UES_DONE]}
     raw.update({t.channel_state(k): t.CHANNEL_STATE_TYPE for k in range(n_ues)})
+    if visualizer:
+        raw.update({topic: t.TYPES[topic] for topic in t.VISUALIZER_TOPICS})
+    sink.last_frame_ns = None
     for topic, typename in raw.items():
         rec.add_topic(topic, typename, qos.get(topic))
         reader_qos = qos[t.CLOCK] if topic == t.CLOCK else t.RECORDER_QOS
-        node.create_subscription(typename, topic, _writer(rec, topic), reader_qos, raw=True)
+        write = _frame_writer(rec, topic, sink) if topic == t.UE_POSES else _writer(rec, topic)
+        node.create_subscription(typename, topic, write, reader_qos, raw=True)
     if services:
         _tap_services(node, rec, n_aps, t)
     return sink
@@ -55,6 +62,19 @@ def _writer(rec, topic):
     def write(data):
         if not rec.closed:
             rec.write(topic, data)
+    return write
+
+
+def _frame_writer(rec, topic, sink):
+    """A writer that also keeps the header stamp of the last frame (``sink.last_frame_ns``)."""
+    import struct
+    stamp = struct.Struct('<iI')  # std_msgs/Header first: stamp.sec, stamp.nanosec
+
+    def write(data):
+        if not rec.closed:
+            rec.write(topic, data)
+            sec, nanosec = stamp.unpack_from(data, 4)
+            sink.last_frame_ns = max(sink.last_frame_ns or 0, sec * 1_000_000_000 + nanosec)
     return write
 
 

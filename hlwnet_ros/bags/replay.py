@@ -6,7 +6,9 @@ at wall time ``(log time - first log time) / rate`` after the start. ``/clock`` 
 from the bag; a bag without it gets a ``/clock`` message at each new log time, so nodes with
 ``use_sim_time:=true`` follow the replay. Between messages the node spins, so subscribers in
 the same process are served too. Service traffic is republished as plain topics
-(``<service>/request``, ``<service>/response``) of the request/response types.
+(``<service>/request``, ``<service>/response``) of the request/response types. With a
+Foxglove server (``hlwnet replay --foxglove``) the topics it has channels for go to it too,
+at the same moments, stamped with their log (sim) time.
 """
 
 import time
@@ -40,9 +42,10 @@ class Replayer:
         rate: playback speed factor (2 = twice as fast as recorded).
         topics: topics to replay (default all).
         delay_s: wall seconds to wait after creating the publishers, so subscribers match.
+        foxglove: a :class:`~hlwnet_ros.viz.foxglove_server.FoxgloveServer` to serve too.
     """
 
-    def __init__(self, path, node=None, rate=1.0, topics=None, delay_s=1.0):
+    def __init__(self, path, node=None, rate=1.0, topics=None, delay_s=1.0, foxglove=None):
         self.rate = check_rate(rate)
         if not delay_s >= 0:
             raise ConfigError(f'--delay must be >= 0 seconds; got {delay_s!r}')
@@ -50,6 +53,7 @@ class Replayer:
         self.path = path
         self.topics = None if topics is None else list(topics)
         self._node = node
+        self.foxglove = foxglove
         self.published = {}
         """``{topic: messages sent}`` after :meth:`run`."""
 
@@ -96,6 +100,8 @@ class Replayer:
                 clock.publish(clock_type(clock=time_type(sec=sec, nanosec=nsec)))
             last_ns = log_ns
             pubs[topic].publish_raw(data)
+            if self.foxglove is not None and topic in self.foxglove.channels:
+                self.foxglove.log(topic, data, log_ns)
             self.published[topic] += 1
         mw.spin_once(node, timeout_sec=0.0)
         return {'messages': sum(self.published.values()), 'wall_s': time.monotonic() - start_wall,

@@ -28,6 +28,11 @@ def add_parser(subparsers):
     p.add_argument('--delay', type=float, default=1.0, metavar='SECONDS',
                    help='wait this long after creating the publishers, so subscribers can '
                         'match (default: 1)')
+    p.add_argument('--foxglove', nargs='?', const='127.0.0.1:8765', default=None,
+                   metavar='[HOST:]PORT',
+                   help='also serve the replay over Foxglove\'s WebSocket protocol (markers, '
+                        'poses, throughput, metrics, handover events; default '
+                        '127.0.0.1:8765, loopback unless HOST says otherwise)')
     p.add_argument('--check', action='store_true',
                    help='do not publish: recompute the metrics offline and compare them with '
                         'summary.json')
@@ -43,10 +48,29 @@ def run(args) -> int:
         return _check(args)
     from hlwnet_ros.bags.replay import Replayer, check_rate
     check_rate(args.rate)
-    stats = Replayer(args.bag, rate=args.rate, topics=args.topics, delay_s=args.delay).run()
+    server = _foxglove(args) if args.foxglove is not None else None
+    try:
+        stats = Replayer(args.bag, rate=args.rate, topics=args.topics, delay_s=args.delay,
+                         foxglove=server).run()
+    finally:
+        if server is not None:
+            server.close()
     print(f'replayed {stats["messages"]} messages on {len(stats["published"])} topics: '
           f'{stats["sim_s"]:.3f} s of sim time in {stats["wall_s"]:.3f} s')
     return 0
+
+
+def _foxglove(args):
+    """The Foxglove server of ``--foxglove``, with a channel per live topic in the bag."""
+    from hlwnet_ros.bags.reader import BagReader
+    from hlwnet_ros.viz.foxglove_server import LIVE_TOPICS, FoxgloveServer, parse_address
+    host, port = parse_address(args.foxglove, '--foxglove')
+    with BagReader(args.bag) as bag:
+        types = {t: typ for t, typ in bag.topic_types().items() if t in LIVE_TOPICS}
+    server = FoxgloveServer(types, host, port)
+    print(f'Foxglove WebSocket: ws://{host}:{server.port} ({", ".join(sorted(types))})',
+          flush=True)
+    return server
 
 
 def _check(args) -> int:

@@ -36,6 +36,7 @@ SHARED_FLAGS = ('--scenario', '--set', '--policy', '--interval', '--option', '--
                 '--speed', '--mobility', '--duration', '--seed', '--condition-info',
                 '--runtime-lag', '--msnn-criterion')
 DEFAULT_UES = 20
+DEFAULT_FOXGLOVE = '127.0.0.1:8765'
 
 
 def add_scenario_flags(p, ues_default: int) -> None:
@@ -98,6 +99,14 @@ def add_parser(subparsers):
     p.add_argument('--run-timeout', type=float, default=None, metavar='S',
                    help='wall-clock limit of the run after discovery (default: 120 s + '
                         '0.5 s per step)')
+    p.add_argument('--no-markers', action='store_true',
+                   help='leave out the visualizer node (/hlwnet/markers, /hlwnet/ue_poses, '
+                        '/hlwnet/satisfaction; on by default, recorded in the bag)')
+    p.add_argument('--foxglove', nargs='?', const=DEFAULT_FOXGLOVE, default=None,
+                   metavar='[HOST:]PORT',
+                   help='serve the run live over Foxglove\'s WebSocket protocol (Foxglove, '
+                        f'Lichtblick: Open connection); default {DEFAULT_FOXGLOVE}, loopback '
+                        'unless HOST says otherwise')
     p.add_argument('--quiet', action='store_true', help='print nothing but errors')
     p.set_defaults(func=run)
 
@@ -130,10 +139,18 @@ def options_from(args):
     delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
     check_out_dir(out)
+    markers = not getattr(args, 'no_markers', False)
+    foxglove = getattr(args, 'foxglove', None)
+    if foxglove is not None:
+        if not markers:
+            raise ConfigError('--foxglove is served by the visualizer: drop --no-markers')
+        from hlwnet_ros.viz.foxglove_server import parse_address
+        foxglove = parse_address(foxglove, '--foxglove')
     return RunOptions(out_dir=out, compose=args.compose, mode=mode, rtf=rtf,
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
-                      step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)
+                      step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout,
+                      markers=markers, foxglove=foxglove)
 
 
 def run(args) -> int:

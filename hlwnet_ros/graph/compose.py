@@ -44,6 +44,9 @@ def build_nodes(argv, recorder=True) -> list:
     if recorder:
         from hlwnet_ros.nodes.metrics_recorder import MetricsRecorder
         nodes.append(MetricsRecorder(node_argv(argv, topics.RECORDER_NODE)))
+    if params.expect_visualizer:
+        from hlwnet_ros.nodes.visualizer import Visualizer
+        nodes.append(Visualizer(node_argv(argv, topics.VISUALIZER_NODE)))
     return nodes
 
 

@@ -25,9 +25,12 @@ class GraphShape:
     recorder: bool = True
     bag: bool = False
     """The recorder also records a bag (its raw readers and service taps)."""
+    visualizer: bool = False
+    """The ``visualizer`` node publishes the markers (``hlwnet run``'s default)."""
 
     @classmethod
-    def of(cls, params, recorder: bool = True, bag: bool = False) -> 'GraphShape':
+    def of(cls, params, recorder: bool = True, bag: bool = False,
+           visualizer: bool = False) -> 'GraphShape':
         """The shape of a run (a :class:`~hlwnet_ros.nodes.run_params.RunParams`)."""
         from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
         needs = getattr(AGENT_DECIDERS.get(params.policy), 'needs_network', False)
@@ -35,7 +38,7 @@ class GraphShape:
                    controlled=uses_controller(params.policy), agents_need_snapshot=needs,
                    agents_read_feedback=needs and params.condition_info == 'last-reported',
                    aps_need_snapshot=params.scenario.allocation == 'pf', recorder=recorder,
-                   bag=recorder and bag)
+                   bag=recorder and bag, visualizer=visualizer)
 
     def node_names(self) -> list:
         """Every node of the graph, fully qualified."""
@@ -43,6 +46,7 @@ class GraphShape:
         names += [T.ue_node(k) for k in range(self.n_ues)]
         names += [T.CONTROLLER_NODE] if self.controlled else []
         names += [T.RECORDER_NODE] if self.recorder else []
+        names += [T.VISUALIZER_NODE] if self.visualizer else []
         return ['/' + n for n in names]
 
 
@@ -104,7 +108,13 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
             out += [_sub(T.channel_state(k), rec, T.CHANNEL_STATE_TYPE)
                     for k in range(shape.n_ues)]
             out += [_sub(T.UES_DONE, rec)]  # /hlwnet/metrics: the recorder writes its own
+            out += [_sub(name, rec) for name in T.VISUALIZER_TOPICS] if shape.visualizer else []
         return out + ([_sub(T.ASSIGNMENT, rec)] if shape.controlled else []) + clock
+    if node == T.VISUALIZER_NODE:
+        rec = T.RECORDER_QOS
+        return [_pub(name) for name in T.VISUALIZER_TOPICS] + [
+            _sub(T.SNAPSHOT, rec), _sub(T.THROUGHPUT, rec), _sub(T.HANDOVER_EVENTS, rec),
+            _sub(T.STEP_DONE, rec)] + clock
     raise ValueError(f'no such node in the graph: {node!r}')
 
 

@@ -26,6 +26,7 @@ EXECUTABLES = {
     'ue_agent': 'hlwnet_ros.nodes.ue_agent',
     'lb_controller': 'hlwnet_ros.nodes.lb_controller',
     'metrics_recorder': 'hlwnet_ros.nodes.metrics_recorder',
+    'visualizer': 'hlwnet_ros.nodes.visualizer',
     'hlwnet_compose': 'hlwnet_ros.graph.compose',
 }
 #: One thread per numeric library in every node process.

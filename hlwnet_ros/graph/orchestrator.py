@@ -54,6 +54,10 @@ class RunOptions:
     step_timeout_s: float = 30.0
     run_timeout_s: Optional[float] = None
     """Wall-clock limit after discovery; default 120 s + 0.5 s per simulated step."""
+    markers: bool = True
+    """Run the ``visualizer`` node (``/hlwnet/markers``; ``--no-markers`` turns it off)."""
+    foxglove: Optional[tuple] = None
+    """``(host, port)`` of a Foxglove WebSocket server in the visualizer (``--foxglove``)."""
     extra_params: dict = field(default_factory=dict)
     """More shared parameters (e.g. ``service_timeout_s``)."""
     adjust_processes: Optional[object] = None
@@ -82,10 +86,18 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
                                 mode=opts.mode, rtf=float(opts.rtf),
                                 signalling_delay_s=float(opts.signalling_delay_s),
                                 signalling_jitter_s=float(opts.signalling_jitter_s),
-                                **opts.extra_params)
+                                expect_visualizer=bool(opts.markers),
+                                **_foxglove_params(opts), **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
         yaml.safe_dump({'/**': {'ros__parameters': shared}}, fh, sort_keys=False)
+
+
+def _foxglove_params(opts: RunOptions) -> dict:
+    """The visualizer's ``foxglove_host`` / ``foxglove_port`` (none without ``--foxglove``)."""
+    if opts.foxglove is None:
+        return {}
+    return {'foxglove_host': str(opts.foxglove[0]), 'foxglove_port': int(opts.foxglove[1])}
 
 
 def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> list:
@@ -111,17 +123,20 @@ def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> l
     if uses_controller(cfg.policy):
         procs.append(node(topics.CONTROLLER_NODE, 'lb_controller'))
     procs.append(node(topics.RECORDER_NODE, 'metrics_recorder'))
+    if opts.markers:
+        procs.append(node(topics.VISUALIZER_NODE, 'visualizer'))
     return procs
 
 
-def graph_shape(cfg) -> GraphShape:
-    """The :class:`GraphShape` of a run of ``cfg`` (with the recorder)."""
+def graph_shape(cfg, markers: bool = False) -> GraphShape:
+    """The :class:`GraphShape` of a run of ``cfg`` (with the recorder; the visualizer too)."""
     from hlwnet_ros.nodes.run_params import RunParams
     params = RunParams(scenario=cfg.scenario, policy=cfg.policy, interval_s=cfg.interval_s,
                        n_ues=cfg.ues, speed_mps=cfg.speed_mps, mobility=cfg.mobility,
                        duration_s=cfg.duration_s, seed=cfg.seed,
                        condition_info=cfg.condition_info, runtime_lag=cfg.runtime_lag)
-    return GraphShape.of(params, recorder=True, bag=True)  # the recorder always writes a bag
+    return GraphShape.of(params, recorder=True, bag=True,  # the recorder always writes a bag
+                         visualizer=markers)
 
 
 def _warm_map(cfg) -> None:
@@ -158,7 +173,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         for p in procs:
             p.start()
         log(f'started {len(procs)} process(es); waiting for the graph')
-        problem = _wait_for_graph(probe, graph_shape(cfg), procs, opts)
+        problem = _wait_for_graph(probe, graph_shape(cfg, opts.markers), procs, opts)
         timings['discovery_s'] = time.monotonic() - started
         if problem:
             return _fail(procs, problem)

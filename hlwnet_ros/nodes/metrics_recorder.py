@@ -81,7 +81,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
             from hlwnet_ros.bags.graph_recording import record_graph
             taps = hasattr(getattr(self, 'context', None), 'add_handler')  # Cyclone only
             self._bag = record_graph(self, self.output_dir, params.n_ues, params.n_aps,
-                                     services=taps)
+                                     services=taps, visualizer=params.expect_visualizer)
         self._armed_by = time.monotonic() + TAP_MATCH_WAIT_S
         self._throughput_sub = None
         self._arm()
@@ -212,7 +212,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
             return
         lost = self.live.lost_nodes(self.expected_nodes())
         realtime = self.params.realtime
-        missing = self.live.missing(lost, realtime=realtime)
+        missing = self.live.missing(lost, realtime=realtime) + self._frames_missing()
         idle = time.monotonic() - self._last_message_at
         # realtime nodes beat on (AP and UE heartbeats): there the grace after the last step
         quiet = realtime or idle >= LOCKSTEP_QUIET_S
@@ -227,6 +227,16 @@ class MetricsRecorder(GraphNodeMixin, Node):
         elif idle > 2 * self.params.step_timeout_s + self.finish_timeout_s:
             self.get_logger().error(f'nothing received for {idle:.0f} s; writing what arrived')
             self._finish(False, missing, lost)
+
+    def _frames_missing(self) -> list:
+        """The visualizer's frame of the last step, while the bag has not got it."""
+        if self._bag is None or not self.params.expect_visualizer:
+            return []
+        from hlwnet_ros.nodes.conversions import step_ns
+        last = step_ns(self.cfg.n_steps - 1, self.params.step_s)
+        if self._bag.last_frame_ns is not None and self._bag.last_frame_ns >= last:
+            return []
+        return ['the marker frame of the last step']
 
     def _finish(self, complete: bool, missing, lost) -> None:
         # the final Metrics is in the bag too (it is written before the close)

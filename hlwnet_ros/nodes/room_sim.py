@@ -140,7 +140,7 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
              + p.n_aps * (p.scenario.allocation == 'pf') + rec, topics.SNAPSHOT),
             (self.pubs[topics.UES_DONE], p.n_aps + bag, f'{p.n_aps + bag} readers of '
              f'{topics.UES_DONE}'),
-            (self.pubs[topics.THROUGHPUT], rec, topics.THROUGHPUT)]
+            (self.pubs[topics.THROUGHPUT], rec + int(p.expect_visualizer), topics.THROUGHPUT)]
         out = [f'{what} ({pub.get_subscription_count()}/{n} matched)'
                for pub, n, what in want_readers if pub.get_subscription_count() < n]
         want_writers = [(self.subs[topics.STEP_DONE], p.n_ues + int(self.controlled)),

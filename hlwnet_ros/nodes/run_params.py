@@ -47,6 +47,8 @@ class RunParams:
     step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S
     service_timeout_s: float = DEFAULT_SERVICE_TIMEOUT_S
     expect_recorder: bool = True
+    expect_visualizer: bool = False
+    """room_sim holds step 0 for the visualizer's throughput reader (markers on)."""
     mode: str = 'lockstep'
     rtf: float = 1.0
     """Realtime: target real-time factor (sim seconds per wall second)."""
@@ -148,6 +150,7 @@ PARAMETERS = (
     ('service_timeout_s', DEFAULT_SERVICE_TIMEOUT_S,
      'seconds a service call may take before it is given up', _positive),
     ('expect_recorder', True, 'wait for metrics_recorder before the first step', None),
+    ('expect_visualizer', False, 'wait for the visualizer before the first step', None),
     ('mode', 'lockstep', 'lockstep (wait for every node) | realtime (the wall clock paces)',
      _choice(MODES)),
     ('rtf', 1.0, 'realtime: target real-time factor, sim s per wall s', _positive),
@@ -185,7 +188,8 @@ def declare_run_params(node) -> RunParams:
         condition_info=values['condition_info'], runtime_lag=values['runtime_lag'],
         policy_options=options, step_timeout_s=values['step_timeout_s'],
         service_timeout_s=values['service_timeout_s'],
-        expect_recorder=values['expect_recorder'], mode=values['mode'], rtf=values['rtf'],
+        expect_recorder=values['expect_recorder'],
+        expect_visualizer=values['expect_visualizer'], mode=values['mode'], rtf=values['rtf'],
         signalling_delay_s=values['signalling_delay_s'],
         signalling_jitter_s=values['signalling_jitter_s'])
 

@@ -19,6 +19,9 @@ HANDOVER_EVENTS = '/hlwnet/handover_events'
 STEP_DONE = '/hlwnet/step_done'
 UES_DONE = '/hlwnet/ues_done'
 METRICS = '/hlwnet/metrics'
+MARKERS = '/hlwnet/markers'
+UE_POSES = '/hlwnet/ue_poses'
+SATISFACTION = '/hlwnet/satisfaction'
 
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 TYPES = {
@@ -32,6 +35,9 @@ TYPES = {
     STEP_DONE: f'{PKG}/msg/StepDone',
     UES_DONE: f'{PKG}/msg/StepDone',
     METRICS: f'{PKG}/msg/Metrics',
+    MARKERS: 'visualization_msgs/msg/MarkerArray',
+    UE_POSES: 'geometry_msgs/msg/PoseArray',
+    SATISFACTION: 'std_msgs/msg/Float64',
 }
 CHANNEL_STATE_TYPE = f'{PKG}/msg/ChannelState'
 AP_STATE_TYPE = f'{PKG}/msg/ApState'
@@ -54,7 +60,12 @@ QOS = {
     STEP_DONE: RELIABLE_KEEP_ALL,
     UES_DONE: RELIABLE_KEEP_ALL,
     METRICS: RELIABLE(10),
+    MARKERS: RELIABLE_KEEP_ALL,
+    UE_POSES: RELIABLE_KEEP_ALL,
+    SATISFACTION: RELIABLE_KEEP_ALL,
 }
+#: What the visualizer publishes (``hlwnet run --no-markers`` leaves them out).
+VISUALIZER_TOPICS = (MARKERS, UE_POSES, SATISFACTION)
 CHANNEL_STATE_QOS = RELIABLE(10)
 AP_STATE_QOS = RELIABLE(10)
 #: What the recorder reads with: everything keep-all, so bursts are never overwritten.
@@ -63,6 +74,7 @@ RECORDER_QOS = RELIABLE_KEEP_ALL
 SIM_NODE = 'room_sim'
 RECORDER_NODE = 'metrics_recorder'
 CONTROLLER_NODE = 'lb_controller'
+VISUALIZER_NODE = 'visualizer'
 
 
 def ue_node(ue_id: int) -> str:

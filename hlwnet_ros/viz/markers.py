@@ -185,10 +185,7 @@ class MarkerScene:
 
     def header(self, time_s: float):
         """``std_msgs/Header`` in frame ``room`` at sim time ``time_s``."""
-        sec = int(math.floor(time_s))
-        ns = int(round((time_s - sec) * 1e9))
-        if ns >= 1_000_000_000:
-            sec, ns = sec + 1, ns - 1_000_000_000
+        sec, ns = divmod(int(round(time_s * 1e9)), 1_000_000_000)  # as the nodes' step stamps
         return self.t.Header(stamp=self.t.Time(sec=sec, nanosec=ns), frame_id=FRAME_ID)
 
     # --- the frame ---------------------------------------------------------------------------
