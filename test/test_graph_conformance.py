@@ -30,8 +30,10 @@ def test_check_graph_passes_on_a_composed_gt_graph(monkeypatch, request, tmp_pat
     by_node = {}
     for c in checks:
         by_node.setdefault(c['node'], set()).add(c['what'])
-    assert len(by_node) == 1 + 17 + 2 + 2 + 1  # sim, APs, UEs, controller, recorder, graph
+    # sim, APs, UEs, controller, recorder, visualizer, graph
+    assert len(by_node) == 1 + 17 + 2 + 2 + 1 + 1
     assert by_node['ue_1'] == by_node['ap_16'] == by_node['lb_controller'] == KINDS
+    assert by_node['visualizer'] == KINDS - {'use_sim_time: sim-time stamps'}
 
 
 def test_qos_differences_are_named():

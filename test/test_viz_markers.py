@@ -145,7 +145,7 @@ def test_frames_serialize_on_the_cyclone_codecs(room):
 
 
 def test_schema_hashes_equal_the_wheels(room):
-    """MarkerArray and PoseArray RIHS01 hashes of the Cyclone registry are the wheels'."""
+    """The Cyclone registry's RIHS01 hashes of MarkerArray and PoseArray are the wheels'."""
     import sys
     from hlwnet_ros.middleware.msg_types import registry
     shares = [Path(sys.prefix) / 'share', Path(__file__).resolve().parents[2] / 'main' /

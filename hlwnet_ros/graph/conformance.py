@@ -229,7 +229,7 @@ def run_check(cfg, opts, log=print):
     """Run the conformance checks on ``cfg``'s graph; returns ``(exit_code, checks)``."""
     from hlwnet_ros.graph import orchestrator
     from hlwnet_ros.graph.orchestrator import run_graph
-    shape = orchestrator.graph_shape(cfg)
+    shape = orchestrator.graph_shape(cfg, opts.markers)
     state = {}
 
     def on_discovered(probe):
@@ -255,7 +255,7 @@ def run_check(cfg, opts, log=print):
     if watch is not None:
         for fq in shape.node_names():
             node = fq.lstrip('/')
-            if node == T.RECORDER_NODE:
+            if node in (T.RECORDER_NODE, T.VISUALIZER_NODE):  # its stamps: Header.stamp
                 continue
             ok = watch.seen.get(node, 0) > 0 and node not in watch.bad
             detail = watch.bad.get(node, '' if ok else 'no stamped message seen')

@@ -92,11 +92,14 @@ class Visualizer(GraphNodeMixin, Node):
         self.pubs = {name: self.create_publisher(topics.TYPES[name], name, topics.QOS[name])
                      for name in topics.VISUALIZER_TOPICS}
         qos = topics.RECORDER_QOS
+        from hlwnet_ros.middleware.validation import message_validator
+        self._check = message_validator(n_ues=self.params.n_ues, n_aps=self.params.n_aps)
         self._peek_snapshot = Peeker(registry(), topics.TYPES[topics.SNAPSHOT], ('step',))
         self.create_subscription(self._snapshot_type, topics.SNAPSHOT, self.on_snapshot, qos,
                                  raw=True)
         self._events_sub = self.create_subscription(
-            topics.TYPES[topics.HANDOVER_EVENTS], topics.HANDOVER_EVENTS, self.on_event, qos)
+            topics.TYPES[topics.HANDOVER_EVENTS], topics.HANDOVER_EVENTS, self.on_event, qos,
+            validate=self._check)
         done = topics.TYPES[topics.STEP_DONE]
         self._peek_done = Peeker(registry(), done, ('role', 'entity_id', 'step'))
         self._role_ue = self.msg_type(done).ROLE_UE
@@ -114,7 +117,7 @@ class Visualizer(GraphNodeMixin, Node):
             return
         self._throughput_sub = self.create_subscription(
             topics.TYPES[topics.THROUGHPUT], topics.THROUGHPUT, self.on_throughput,
-            topics.RECORDER_QOS)
+            topics.RECORDER_QOS, validate=self._check)
 
     # --- inputs ----------------------------------------------------------------------------
     def on_snapshot(self, data) -> None:
@@ -139,7 +142,8 @@ class Visualizer(GraphNodeMixin, Node):
 
     def on_event(self, msg) -> None:
         """A finished handover attempt: drawn in the next frame."""
-        self.pending.append(self._mark(msg))
+        if 0 <= msg.ue_id < self.params.n_ues and -1 <= msg.to_ap < self.params.n_aps:
+            self.pending.append(self._mark(msg))
 
     def on_throughput(self, msg) -> None:
         """A served step: its satisfaction sample, and a frame when one is due."""
