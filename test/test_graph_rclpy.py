@@ -64,8 +64,11 @@ def test_lockstep_graph_on_rclpy_equals_the_engine(domain, tmp_path, msnn_dir, p
     assert graph['middleware']['backend'] == 'rclpy'
     assert graph['middleware']['rmw'] == 'rmw_fastrtps_cpp'
     assert graph['complete'] and not graph['nodes_lost']
-    assert graph['processes'] == 17 + ues + 2 + (policy == 'gt')
+    assert graph['processes'] == 17 + ues + 3 + (policy == 'gt')  # with the visualizer
+    # the visualizer on rosidl classes: a frame every 10 steps and at the last step
+    assert summary['messages_by_topic']['/hlwnet/markers'] >= cfg.n_steps // 10 + 1
+    assert summary['messages_by_topic']['/hlwnet/satisfaction'] == cfg.n_steps
     sim = graph['room_sim']
     assert sim['association_mismatches'] == sim['effect_mismatches'] == 0
-    if 17 + ues + 2 + 1 > 32:  # past what Fast DDS's LOCALHOST holds: the loopback profile
+    if 17 + ues + 3 + 1 > 32:  # past what Fast DDS's LOCALHOST holds: the loopback profile
         assert (tmp_path / 'run' / 'dds' / 'fastdds_loopback.xml').is_file()
