@@ -21,6 +21,7 @@ from hlwnet_ros.graph.orchestrator import RunOptions, run_graph
 from hlwnet_ros.scenario import PRESETS
 from hlwnet_ros.viz.markers import EVENT_NS, KIND_HHO, KIND_VHO, MOVED, NS
 from hlwnet_ros.viz.palette import NO_HOST_RGB, ap_rgb
+
 from foxglove_client import Collector, free_port
 
 N_UES = 6
@@ -149,3 +150,23 @@ def test_replay_serves_the_bag_over_foxglove(live_run):
     assert client.error is None, client.error
     assert len(client.payloads) == 2
     assert all(_one_sphere_per_ue(_marker_array(p)) for p in client.payloads)
+
+
+def test_layout_paths_resolve_in_the_bag(live_run):
+    """Every topic and message path of config/foxglove_layout.json is a real field here."""
+    from hlwnet_ros.bags.reader import BagReader
+    from layout_paths import load, references, resolve
+    _, outcome, _, bag_dir = live_run
+    topics, paths, frames = references(load())
+    with BagReader(bag_dir) as bag:
+        names = set(bag.topic_types())
+
+        def first(topic):
+            return next(iter(bag.messages([topic])))[2]
+        assert topics <= names
+        for path in paths:
+            value = resolve(path, names, first)
+            if '.' in path.rsplit('/', 1)[-1]:  # a plotted field: a number
+                assert isinstance(value, float), path
+        marker = first('/hlwnet/markers').markers[0]
+        assert frames == {marker.header.frame_id}
