@@ -170,3 +170,18 @@ def test_layout_paths_resolve_in_the_bag(live_run):
                 assert isinstance(value, float), path
         marker = first('/hlwnet/markers').markers[0]
         assert frames == {marker.header.frame_id}
+
+
+def test_plot_marker_frames_from_the_bag(live_run, tmp_path, capsys):
+    """``hlwnet plot BAG --marker-frames DIR``: one PNG per frame time of the bag."""
+    from hlwnet_ros.bags.reader import BagReader
+    from hlwnet_ros.cli.main import main
+    _, outcome, _, bag_dir = live_run
+    with BagReader(bag_dir) as bag:
+        stamps = {(p.header.stamp.sec, p.header.stamp.nanosec)
+                  for _, _, p in bag.messages(['/hlwnet/ue_poses'])}
+    assert main(['plot', str(bag_dir), '--marker-frames', str(tmp_path / 'frames')]) == 0
+    pngs = sorted((tmp_path / 'frames').glob('frame_*.png'))
+    assert len(pngs) == len(stamps) and all(p.stat().st_size > 10_000 for p in pngs)
+    assert main(['plot', str(bag_dir)]) == 2  # neither --out nor --marker-frames
+    assert '--out' in capsys.readouterr().err
