@@ -199,3 +199,22 @@ def test_lost_agents_only_once_the_simulator_went_on():
     assert watch.lost(now=10.1) == frozenset({2})
     watch.heard(2, 5, 11.0)
     assert watch.lost(now=11.0) == frozenset({2})
+
+
+def test_marker_cost_pair_figures():
+    """The bench's pair figures: the visualizer's share and the graph's overhead."""
+    from hlwnet_ros.bench.graph import _marker_pair
+    from hlwnet_ros.graph.orchestrator import RunOutcome
+
+    def outcome(cpu, vis=None, frames=0, code=0):
+        by_kind = {'room_sim': cpu - (vis or 0.0)}
+        if vis is not None:
+            by_kind['visualizer'] = vis
+        summary = {'graph': {'run_cpu_s': cpu, 'run_cpu_s_by_kind': by_kind},
+                   'messages_by_topic': {'/hlwnet/markers': frames}}
+        return RunOutcome(code, summary, 'ok', [])
+    pair = _marker_pair(outcome(104.0, vis=2.6, frames=101), outcome(100.0))
+    assert pair['ok'] and pair['marker_cpu_share'] == pytest.approx(2.6 / 104.0)
+    assert pair['graph_cpu_overhead'] == pytest.approx(0.04)
+    assert pair['visualizer_us_per_frame'] == pytest.approx(2.6e6 / 101)
+    assert not _marker_pair(outcome(104.0, 2.6, 101, code=3), outcome(100.0))['ok']

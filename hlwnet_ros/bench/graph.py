@@ -8,7 +8,13 @@ Rows (``--quick``: small and short variants of each):
   per-step wall time (``median_us`` ...) and ``rss_mb`` (peak RSS, max per node kind).
   Targets on 2 cores: <= 60 s of lockstep for the full run, <= 80 MB per UE agent.
 * ``graph-realtime``: 20 UEs, one process per node, 30 s at rtf 1.0;
-* ``graph-realtime-compose``: 50 UEs, every node in one process, 30 s at rtf 1.0.
+* ``graph-realtime-compose``: 50 UEs, every node in one process, 30 s at rtf 1.0;
+* ``graph-markers``: what the markers cost: :data:`MARKER_PAIRS` interleaved pairs of the
+  lockstep run with and without the ``visualizer`` (the order alternating within pairs),
+  reporting the median over pairs of ``marker_cpu_share`` (the visualizer's CPU seconds of
+  the lockstep phase over the whole graph's) and of ``graph_cpu_overhead`` (the graph's
+  CPU with markers over without, minus 1: the cost in every other process too), and as
+  ``median_us`` ... the visualizer's CPU per marker frame. Target: share <= 5 %.
 
 A realtime row reports ``rtf_achieved``, ``late_step_fraction`` (steps whose work was not
 done by their wall-clock deadline, :mod:`hlwnet_ros.nodes.realtime_pacing`), the handover
@@ -39,6 +45,8 @@ TARGET_LOCKSTEP_S = 60.0
 TARGET_AGENT_RSS_MB = 80.0
 TARGET_LATE_FRACTION = 0.01
 TARGET_E2E_P50_MS, TARGET_E2E_P99_MS = 2.0, 10.0
+MARKER_PAIRS = 3
+TARGET_MARKER_SHARE = 0.05
 
 
 def placeholder_msnn(folder, scenario) -> Path:
@@ -97,6 +105,7 @@ def _rows(quick, compose) -> list:
     rows = [lockstep_row(quick, compose)]
     for name, composed, full, small in REALTIME:
         rows.append(realtime_row(name, composed, small if quick else full, quick))
+    rows.append(marker_cost_row(quick))
     return rows
 
 
@@ -162,3 +171,46 @@ def realtime_row(name: str, compose: bool, size: dict, quick: bool = False) -> d
         target_late_fraction=None if quick else TARGET_LATE_FRACTION,
         target_e2e_p50_ms=TARGET_E2E_P50_MS, target_e2e_p99_ms=TARGET_E2E_P99_MS)
     return row
+
+
+def marker_cost_row(quick: bool = False, pairs: int = None) -> dict:
+    """The ``graph-markers`` row: interleaved pairs with and without the visualizer."""
+    import statistics
+    size = QUICK if quick else FULL
+    pairs = pairs or (1 if quick else MARKER_PAIRS)
+    measured = []
+    for i in range(pairs):
+        runs = {}
+        for markers in ((True, False) if i % 2 == 0 else (False, True)):
+            cfg, outcome, msnn = _graph_run(size, markers=markers)
+            runs[markers] = outcome
+        measured.append(_marker_pair(runs[True], runs[False]))
+    ok = [p for p in measured if p['ok']]
+    per_frame = [p['visualizer_us_per_frame'] for p in ok]
+    row = {'name': 'graph-markers', 'ues': cfg.ues, 'steps': cfg.n_steps, 'msnn': msnn,
+           'pairs': measured, 'exit_code': 0 if len(ok) == len(measured) else 1,
+           'median_us': statistics.median(per_frame) if ok else float('nan'),
+           'min_us': min(per_frame) if ok else float('nan'),
+           'max_us': max(per_frame) if ok else float('nan'),
+           'target_marker_cpu_share': TARGET_MARKER_SHARE}
+    for key in ('marker_cpu_share', 'graph_cpu_overhead'):
+        row[key] = statistics.median(p[key] for p in ok) if ok else None
+    return row
+
+
+def _marker_pair(with_markers, without) -> dict:
+    """One pair's figures (``ok`` false when a run did not end cleanly)."""
+    def graph(outcome):
+        return (outcome.summary or {}).get('graph', {})
+    ok = with_markers.exit_code == 0 and without.exit_code == 0
+    on, off = graph(with_markers), graph(without)
+    if not ok or not on.get('run_cpu_s') or not off.get('run_cpu_s'):
+        return {'ok': False, 'messages': [with_markers.message, without.message]}
+    vis = on['run_cpu_s_by_kind'].get('visualizer', 0.0)
+    frames = with_markers.summary['messages_by_topic'].get('/hlwnet/markers', 0)
+    return {'ok': True, 'cpu_with_s': on['run_cpu_s'], 'cpu_without_s': off['run_cpu_s'],
+            'visualizer_cpu_s': vis, 'frames': frames,
+            'marker_cpu_share': vis / on['run_cpu_s'],
+            'graph_cpu_overhead': on['run_cpu_s'] / off['run_cpu_s'] - 1.0,
+            'visualizer_us_per_frame': 1e6 * vis / frames if frames else float('nan'),
+            'lockstep_wall_s': [on.get('lockstep_wall_s'), off.get('lockstep_wall_s')]}
