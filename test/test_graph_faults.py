@@ -7,6 +7,7 @@ so the process count stays small; real Cyclone DDS on loopback, a domain per tes
 import json
 import signal
 
+import pytest
 import yaml
 
 from hlwnet_ros.bags.reader import BagReader
@@ -37,6 +38,11 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     assert 'ue_2' in outcome.message
     with BagReader(tmp_path) as bag:
         thr = [m.throughput_mbps for _, _, m in bag.messages([topics.THROUGHPUT])]
+        *_, (_, _, last_frame) = bag.messages([topics.MARKERS])
+    # the visualizer's last frame: ue_2 grey and labelled lost, nobody else
+    lost_labels = [m.id for m in last_frame.markers if m.ns == 'ue_lost' and m.action == 0]
+    sphere = next(m for m in last_frame.markers if m.ns == 'ue' and m.id == 2)
+    assert lost_labels == [2] and (sphere.color.r, sphere.color.g) == pytest.approx((0.5, 0.5))
     # zero from the step it was declared lost (a loaded host may deliver step 10's
     # throughput to the killing probe a few steps late, so that step is not fixed)
     lost_at = graph['room_sim']['lost']['ue_2']
