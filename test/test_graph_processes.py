@@ -20,15 +20,16 @@ SMALL = load_scenario('ji2024', ['lifi_grid=1'])
 
 
 def test_separate_processes_equal_the_engine(domain, tmp_path):
-    """GT on a two-AP room, 4 UEs: nine processes, the controller among them."""
+    """GT on a two-AP room, 4 UEs: ten processes, the controller and visualizer among them."""
     cfg = RunConfig(policy='gt', interval_s=0.1, ues=4, speed_mps=3.0, duration_s=1.0,
                     seed=21, scenario=SMALL)
     outcome = run_graph(cfg, RunOptions(out_dir=str(tmp_path / 'run')), log=lambda t: None)
     assert outcome.exit_code == 0, outcome.message
     assert differences(outcome.summary, engine_summary(cfg)) == []
     graph = outcome.summary['graph']
-    assert graph['processes'] == 9 and set(graph['rss_mb_by_kind']) == {
-        'room_sim', 'access_point', 'ue_agent', 'lb_controller', 'metrics_recorder'}
+    assert graph['processes'] == 10 and set(graph['rss_mb_by_kind']) == {
+        'room_sim', 'access_point', 'ue_agent', 'lb_controller', 'metrics_recorder',
+        'visualizer'}
     assert all(n['exit_code'] == 0 for n in graph['nodes'].values())
     assert (tmp_path / 'run' / 'logs' / 'ue_3.log').is_file()
 

@@ -89,7 +89,7 @@ def test_separate_processes_in_realtime(domain, tmp_path):
     assert outcome.exit_code == 0, outcome.message
     summary = outcome.summary
     assert_realtime_summary(summary, 200)
-    assert summary['graph']['processes'] == 10
+    assert summary['graph']['processes'] == 11  # with the visualizer
     assert summary['handovers']['total'] > 0
     # agents sleep between updates: every 5th step is due, 40 per UE, none may be slept over
     # (a late wake-up only delays an update: its steps add to ue_steps_skipped)
@@ -122,7 +122,7 @@ def test_the_realtime_bench_row_reports_the_pace_and_the_handover_latency(domain
     from hlwnet_ros.bench.graph import realtime_row
     row = realtime_row('graph-realtime', False, {'ues': 4, 'duration_s': 2.0}, quick=True)
     assert row['exit_code'] == 0, row['message']
-    assert row['processes'] == 4 + 17 + 2 and row['steps'] == 200
+    assert row['processes'] == 4 + 17 + 3 and row['steps'] == 200
     assert 0 < row['rtf_achieved'] <= 1.01 and 0 <= row['late_step_fraction'] <= 1
     assert row['scheduling'] == 'SCHED_FIFO' if fifo_allowed() else \
         row['scheduling'].startswith('normal (')

@@ -44,15 +44,15 @@ def build_nodes(argv, recorder=True) -> list:
     if recorder:
         from hlwnet_ros.nodes.metrics_recorder import MetricsRecorder
         nodes.append(MetricsRecorder(node_argv(argv, topics.RECORDER_NODE)))
-    if params.expect_visualizer:
+    if recorder and params.expect_visualizer:  # else it runs beside, as the recorder does
         from hlwnet_ros.nodes.visualizer import Visualizer
         nodes.append(Visualizer(node_argv(argv, topics.VISUALIZER_NODE)))
     return nodes
 
 
 NO_RECORDER = '--no-recorder'
-"""Flag (before ``--ros-args``): leave the recorder out; it runs as its own process
-(``hlwnet run --compose --mode realtime`` does this)."""
+"""Flag (before ``--ros-args``): leave the recorder (and the visualizer) out; they run as
+processes of their own (``hlwnet run --compose --mode realtime`` does this)."""
 
 
 def main(argv=None) -> int:

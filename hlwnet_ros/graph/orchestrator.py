@@ -113,7 +113,8 @@ def plan_processes(cfg, opts: RunOptions, params_file: Path, log_dir: Path) -> l
         # the recorder beside the container, as `ros2 bag record` would be: its ~45 us per
         # message of bag writing would otherwise share the one loop that paces the steps
         return [NodeProcess('hlwnet_compose', 'hlwnet_compose', [NO_RECORDER] + base, log_dir),
-                node(topics.RECORDER_NODE, 'metrics_recorder')]
+                node(topics.RECORDER_NODE, 'metrics_recorder')] + \
+            ([node(topics.VISUALIZER_NODE, 'visualizer')] if opts.markers else [])
     if opts.compose:
         return [NodeProcess('hlwnet_compose', 'hlwnet_compose', base, log_dir)]
     procs = [node(topics.SIM_NODE, 'room_sim')]

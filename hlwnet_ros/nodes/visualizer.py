@@ -47,6 +47,9 @@ class Visualizer(GraphNodeMixin, Node):
         super().__init__(topics.VISUALIZER_NODE, argv=argv)
         params = declare_run_params(self)
         self.init_graph_node(params)
+        if params.realtime:  # background work, as the recorder's: the signalling path first
+            from hlwnet_ros.nodes.priority import RECORDER_NICE, set_nice
+            set_nice(RECORDER_NICE)
         rate = self.declare_parameter(
             'marker_rate_hz', 10.0, 'marker frames per second of sim time',
             lambda v: None if v > 0 else 'must be > 0').value
