@@ -20,6 +20,7 @@ Building a frame is :class:`hlwnet_ros.viz.markers.MarkerScene` (pure); this nod
 wires it to the topics.
 """
 
+import collections
 import time
 
 import numpy as np
@@ -33,6 +34,9 @@ from hlwnet_ros.nodes.run_params import declare_run_params
 
 ARM_WAIT_S = 60.0
 """Longest wait for the handover-event writers before the throughput reader is created."""
+WAIT_STEPS, WAIT_S = 20, 2.0
+"""How long a frame waits for its snapshot (another writer: it may come later), in served
+steps and in wall seconds."""
 
 
 def frame_every(rate_hz: float, step_s: float) -> int:
@@ -67,7 +71,11 @@ class Visualizer(GraphNodeMixin, Node):
         self.lost = LostAgents(params.n_ues, params.step_timeout_s, time.monotonic())
         self.n_steps = params.n_steps
         self.rates = None
-        self.snapshot = None
+        self.snapshots = {}
+        """Decoded snapshots of frame steps not drawn yet, by step."""
+        self._waiting = collections.deque()
+        self._blocked_at = None
+        """Throughput messages not handled yet (waiting for the rates or a snapshot)."""
         self.pending = []
         self.frames = 0
         self._last_frame_step = None
@@ -135,7 +143,9 @@ class Visualizer(GraphNodeMixin, Node):
             return
         if self.rates is None:
             self.rates = np.asarray(msg.rates_mbps, dtype=float)
-        self.snapshot = msg
+        if self._frame_step(int(msg.step)):
+            self.snapshots[int(msg.step)] = msg
+        self._drain()
 
     def on_step_done(self, data) -> None:
         """An agent's step report: it is alive."""
@@ -156,18 +166,33 @@ class Visualizer(GraphNodeMixin, Node):
             forward_topics(self, self.foxglove, self._live_types)
             self._forwarding = True
         self.lost.served(n)
-        thr = np.asarray(msg.throughput_mbps, dtype=float)
-        if self.rates is None:
-            return
+        self._waiting.append(msg)
+        self._drain()
+
+    def _drain(self) -> None:
+        """Handle the waiting steps in order, as far as their rates and snapshots allow."""
+        while self._waiting and self.rates is not None:
+            n = int(self._waiting[0].step)
+            snap = self.snapshots.pop(n, None)
+            if snap is None and self._frame_step(n):
+                self._blocked_at = self._blocked_at or time.monotonic()
+                if len(self._waiting) <= WAIT_STEPS and \
+                        time.monotonic() - self._blocked_at < WAIT_S:
+                    return
+                self.get_logger().warn(f'no snapshot of step {n}: its frame is skipped',
+                                       throttle_duration_sec=1.0)
+            for old in [s for s in self.snapshots if s < n]:
+                del self.snapshots[old]
+            self._blocked_at = None
+            self._serve(self._waiting.popleft(), snap)
+
+    def _serve(self, msg, snap) -> None:
+        """The step's satisfaction sample; its frame when it has one."""
         from hlwnet_ros.viz.markers import satisfaction
-        sat = satisfaction(thr, self.rates)
+        n = int(msg.step)
+        sat = satisfaction(np.asarray(msg.throughput_mbps, dtype=float), self.rates)
         self.pubs[topics.SATISFACTION].publish(self._float_type(data=sat))
-        if not self._frame_step(n):
-            return
-        snap = self.snapshot
-        if snap is None or int(snap.step) != n:
-            self.get_logger().warn(f'no snapshot of step {n}: frame skipped',
-                                   throttle_duration_sec=1.0)
+        if snap is None:
             return
         from hlwnet_ros.viz.markers import FrameInput
         pos = np.asarray(snap.positions_m, dtype=float).reshape(-1, 2)
@@ -195,6 +220,7 @@ class Visualizer(GraphNodeMixin, Node):
         """Arm the throughput reader; draw the attempts that finished after the last frame."""
         super().tick()
         self._arm()
+        self._drain()
         if self.pending and self._last_frame_step == self.n_steps - 1:
             self._publish_frame()
 
