@@ -20,7 +20,7 @@ SHARE = os.path.join('share', package_name)
 #: Files of the sibling ROS interface package ``hlwnet_msgs`` (msg_schemas/).
 MSG_SCHEMA_PATTERNS = ('package.xml', 'CMakeLists.txt', 'msg/*.msg', 'srv/*.srv')
 LAUNCH_PATTERNS = ('*launch.[pxy][yma]*',)
-CONFIG_PATTERNS = ('*.yaml',)
+CONFIG_PATTERNS = ('*.yaml', '*.json')  # parameters, scenarios; the Foxglove layout
 MODEL_PATTERNS = ('*.npz', '*.json')
 
 #: Source folder -> (patterns, folder inside the Python package it is also bundled into).
