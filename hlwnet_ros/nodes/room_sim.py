@@ -139,10 +139,10 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             (self.pubs[topics.SNAPSHOT], p.n_ues * needs_snapshot + int(self.controlled)
              + p.n_aps * (p.scenario.allocation == 'pf') + rec, topics.SNAPSHOT),
             (self.pubs[topics.UES_DONE], p.n_aps + bag, f'{p.n_aps + bag} readers of '
-             f'{topics.UES_DONE}'),
-            (self.pubs[topics.THROUGHPUT], rec + int(p.expect_visualizer), topics.THROUGHPUT)]
+             f'{topics.UES_DONE}')]
         out = [f'{what} ({pub.get_subscription_count()}/{n} matched)'
                for pub, n, what in want_readers if pub.get_subscription_count() < n]
+        out += self._throughput_readers_missing()
         want_writers = [(self.subs[topics.STEP_DONE], p.n_ues + int(self.controlled)),
                         (self.subs[topics.FEEDBACK], p.n_ues)]
         if self.controlled:
@@ -152,6 +152,22 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
                 for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
         return out
+
+    def _throughput_readers_missing(self) -> list:
+        """The recorder's and the visualizer's throughput readers, by node name.
+
+        Both create that reader last (once the rest of their inputs matched), so step 0
+        waits for it; by name, since any other reader (a probe, ``ros2 topic echo``)
+        must not stand in for theirs.
+        """
+        p = self.params
+        want = [topics.RECORDER_NODE] * p.expect_recorder + \
+            [topics.VISUALIZER_NODE] * p.expect_visualizer
+        if not want or self.pubs[topics.THROUGHPUT].get_subscription_count() < len(want):
+            return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want]
+        readers = {info['node_name'] if isinstance(info, dict) else info.node_name
+                   for info in self.get_subscriptions_info_by_topic(topics.THROUGHPUT)}
+        return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want if n not in readers]
 
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
