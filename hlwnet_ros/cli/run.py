@@ -20,7 +20,8 @@ DESCRIPTION = (
     'Run one trial as a node graph over the middleware (Cyclone DDS, or rclpy with '
     'HLWNET_MIDDLEWARE=rclpy): room_sim, one access_point per AP, one ue_agent per UE, '
     'lb_controller for '
-    'network-centric policies such as gt, and metrics_recorder, each its own process '
+    'network-centric policies such as gt, metrics_recorder and visualizer (the markers), '
+    'each its own process '
     '(--compose: all in one). Waits until every node and endpoint is discovered, runs in '
     'lockstep (the simulator advances when every node has finished the step) or in realtime '
     '(--mode realtime: the wall clock paces the steps at --rtf, decisions take effect when '
@@ -42,6 +43,7 @@ MAX_RUN_S = 7 * 86400.0
 """Upper bound of --run-timeout."""
 MIN_RTF, MAX_RTF = 1e-3, 1e3
 """Bounds of --rtf: a 10 ms step paced over 10 s at the slowest, 10 us at the fastest."""
+DEFAULT_FOXGLOVE = '127.0.0.1:8765'
 
 
 def add_scenario_flags(p, ues_default: int) -> None:
@@ -107,6 +109,14 @@ def add_parser(subparsers):
     p.add_argument('--run-timeout', type=float, default=None, metavar='S',
                    help='wall-clock limit of the run after discovery (default: 120 s + '
                         '0.5 s per step)')
+    p.add_argument('--no-markers', action='store_true',
+                   help='leave out the visualizer node (/hlwnet/markers, /hlwnet/ue_poses, '
+                        '/hlwnet/satisfaction; on by default, recorded in the bag)')
+    p.add_argument('--foxglove', nargs='?', const=DEFAULT_FOXGLOVE, default=None,
+                   metavar='[HOST:]PORT',
+                   help='serve the run live over Foxglove\'s WebSocket protocol (Foxglove, '
+                        f'Lichtblick: Open connection); default {DEFAULT_FOXGLOVE}, loopback '
+                        'unless HOST says otherwise')
     p.add_argument('--quiet', action='store_true', help='print nothing but errors')
     p.set_defaults(func=run)
 
@@ -142,11 +152,19 @@ def options_from(args):
     delay, jitter = parse_signalling_delay(getattr(args, 'signalling_delay', None))
     out = args.out or time.strftime('bags/run_%Y%m%d_%H%M%S')
     check_run_folder(out, overwrite=args.overwrite)  # refused before anything is written
+    markers = not getattr(args, 'no_markers', False)
+    foxglove = getattr(args, 'foxglove', None)
+    if foxglove is not None:
+        if not markers:
+            raise ConfigError('--foxglove is served by the visualizer: drop --no-markers')
+        from hlwnet_ros.viz.foxglove_server import parse_address
+        foxglove = parse_address(foxglove, '--foxglove')
     return RunOptions(out_dir=out, overwrite=args.overwrite, compose=args.compose, mode=mode,
                       rtf=rtf,
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
-                      step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout)
+                      step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout,
+                      markers=markers, foxglove=foxglove)
 
 
 def run(args) -> int:

@@ -140,10 +140,10 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             (self.pubs[topics.SNAPSHOT], p.n_ues * needs_snapshot + int(self.controlled)
              + p.n_aps * (p.scenario.allocation == 'pf') + rec, topics.SNAPSHOT),
             (self.pubs[topics.UES_DONE], p.n_aps + bag, f'{p.n_aps + bag} readers of '
-             f'{topics.UES_DONE}'),
-            (self.pubs[topics.THROUGHPUT], rec, topics.THROUGHPUT)]
+             f'{topics.UES_DONE}')]
         out = [f'{what} ({count}/{n} matched)' for pub, n, what in want_readers
                if (count := self._graph_readers(pub, n)) < n]
+        out += self._throughput_readers_missing()
         want_writers = [(self.subs[topics.STEP_DONE], p.n_ues + int(self.controlled)),
                         (self.subs[topics.FEEDBACK], p.n_ues)]
         if self.controlled:
@@ -152,10 +152,6 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                 for sub, n in want_writers if sub.get_publisher_count() < n]
         out += [f'the writer of {topics.ap_state(a)} (ap_{a})'
                 for a, sub in enumerate(self.ap_subs) if sub.get_publisher_count() < 1]
-        if rec and not out and not self._recorder_reads_throughput():
-            # the count above may be another reader's (a ROS tool's): the recorder arms its
-            # throughput reader only once it can record every call, so wait for that one
-            out.append(f'the reader of {topics.THROUGHPUT} (metrics_recorder)')
         return out
 
     def _graph_readers(self, pub, want: int) -> int:
@@ -174,9 +170,21 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                    if name not in ours and name != UNKNOWN_NODE]
         return count - len(foreign)
 
-    def _recorder_reads_throughput(self) -> bool:
-        return any(endpoint_node_name(info) == topics.RECORDER_NODE
-                   for info in self.get_subscriptions_info_by_topic(topics.THROUGHPUT))
+    def _throughput_readers_missing(self) -> list:
+        """The recorder's and the visualizer's throughput readers, by node name.
+
+        Both create that reader last (once the rest of their inputs matched), so step 0
+        waits for it; by name, since any other reader (a probe, ``ros2 topic echo``)
+        must not stand in for theirs.
+        """
+        p = self.params
+        want = [topics.RECORDER_NODE] * p.expect_recorder + \
+            [topics.VISUALIZER_NODE] * p.expect_visualizer
+        if not want or self.pubs[topics.THROUGHPUT].get_subscription_count() < len(want):
+            return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want]
+        readers = set(map(endpoint_node_name,
+                          self.get_subscriptions_info_by_topic(topics.THROUGHPUT)))
+        return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want if n not in readers]
 
     # --- reports from the graph ----------------------------------------------------------
     def on_step_done(self, msg) -> None:
