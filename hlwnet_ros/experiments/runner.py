@@ -264,7 +264,21 @@ class Runner:
                 self._checked[what] = f'model file missing or incompatible: {exc}'
         return self._checked[what]
 
-    def _records(self, wanted: Dict[str, tuple]) -> Dict[str, dict]:
+    def run_jobs(self, fn, jobs: Dict[str, tuple], desc: str = 'trials') -> Dict[str, dict]:
+        """``{key: fn(job)}`` for jobs other than engine trials, cached and fanned out alike.
+
+        The same cache, workers and progress bar as :meth:`run`. ``fn`` must be a
+        module-level function returning a JSON-safe dict (with ``cpu_s``, counted in
+        :attr:`cpu_s`); each key must cover everything its job's result depends on.
+        """
+        records = self._records(jobs, fn, desc)
+        for key in set(jobs) - self._seen:
+            self._seen.add(key)
+            self.cpu_s += records[key].get('cpu_s') or 0.0
+        return records
+
+    def _records(self, wanted: Dict[str, tuple], fn=None, desc: str = 'trials'
+                 ) -> Dict[str, dict]:
         out = {}
         todo = {}
         for key, job in wanted.items():
@@ -273,24 +287,24 @@ class Runner:
                 out[key] = record
             else:
                 todo[key] = job
-        for key, record in self._execute(todo):
+        for key, record in self._execute(todo, fn or run_job, desc):
             out[key] = record
             self.trials_run += 1
             if self.cache is not None:
                 self.cache.put(key, record)
         return out
 
-    def _execute(self, todo: Dict[str, tuple]):
+    def _execute(self, todo: Dict[str, tuple], fn, desc: str):
         if not todo:
             return
-        bar = _bar(len(todo), self.progress)
+        bar = _bar(len(todo), self.progress, desc)
         try:
             if self.scheduler is not None:
-                stream = _dask_stream(self.scheduler, todo)
+                stream = _dask_stream(self.scheduler, todo, fn)
             elif self.workers <= 1 or len(todo) == 1:
-                stream = ((key, run_job(job)) for key, job in todo.items())
+                stream = ((key, fn(job)) for key, job in todo.items())
             else:
-                stream = _pool_stream(min(self.workers, len(todo)), todo)
+                stream = _pool_stream(min(self.workers, len(todo)), todo, fn)
             for key, record in stream:
                 bar.update(1)
                 yield key, record
@@ -298,18 +312,18 @@ class Runner:
             bar.close()
 
 
-def _pool_stream(workers: int, todo: Dict[str, tuple]):
+def _pool_stream(workers: int, todo: Dict[str, tuple], fn=run_job):
     import multiprocessing
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context('fork' if 'fork' in methods else None)
     with ProcessPoolExecutor(max_workers=workers, mp_context=context,
                              initializer=limit_threads) as pool:
-        futures = {pool.submit(run_job, job): key for key, job in todo.items()}
+        futures = {pool.submit(fn, job): key for key, job in todo.items()}
         for future in as_completed(futures):
             yield futures[future], future.result()
 
 
-def _dask_stream(address: str, todo: Dict[str, tuple]):
+def _dask_stream(address: str, todo: Dict[str, tuple], fn=run_job):
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
@@ -320,15 +334,15 @@ def _dask_stream(address: str, todo: Dict[str, tuple]):
     except (OSError, TimeoutError) as exc:
         raise ConfigError(f'--scheduler {address}: cannot connect ({exc})') from None
     with client:
-        futures = {client.submit(run_job, job, key=f'hlwnet-trial-{key}', pure=False): key
+        futures = {client.submit(fn, job, key=f'hlwnet-trial-{key}', pure=False): key
                    for key, job in todo.items()}
         for future in dask_completed(futures, loop=client.loop):
             yield futures[future], future.result()
 
 
-def _bar(total: int, enabled: bool):
+def _bar(total: int, enabled: bool, desc: str = 'trials'):
     from tqdm import tqdm
-    return tqdm(total=total, desc='trials', unit='trial', file=sys.stderr,
+    return tqdm(total=total, desc=desc, unit=desc.rstrip('s'), file=sys.stderr,
                 disable=not enabled)
 
 
