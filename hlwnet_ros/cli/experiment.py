@@ -17,7 +17,7 @@ from hlwnet_ros.errors import ConfigError
 #: Experiment names (the keys of ``hlwnet_ros.experiments.EXPERIMENTS``), kept here so that
 #: ``hlwnet --help`` need not import the experiments package.
 NAMES = ('update-schemes', 'speed', 'ues', 'gap-cdf', 'intervals', 'robustness', 'runtime',
-         'ablation', 'signalling')
+         'ablation', 'signalling', 'gap-decomposition')
 
 DESCRIPTION = (
     'Run one experiment of the paper and write DIR/NAME.json, .csv, .png (the figure redrawn '

@@ -18,4 +18,5 @@ EXPERIMENTS = {
     'runtime': 'hlwnet_ros.experiments.runtime',
     'ablation': 'hlwnet_ros.experiments.ablation',
     'signalling': 'hlwnet_ros.experiments.signalling',
+    'gap-decomposition': 'hlwnet_ros.experiments.gap_decomposition',
 }
