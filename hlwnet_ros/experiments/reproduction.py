@@ -28,6 +28,8 @@ CAPTIONS = {
     'ablation': 'Figs. 6-8, AP classification and input ablation',
     'signalling': 'Throughput and handovers vs the handover signalling delay (node graph; '
                   'not in the paper)',
+    'gap-decomposition': 'Where the gap of Fig. 5 comes from: fixed-interval frontier, oracle '
+                         'intervals and oracle host (not in the paper)',
 }
 #: The issue's budget for `make paper` on 2 cores, seconds.
 BUDGET_S = 3600.0
@@ -194,7 +196,8 @@ def _why(name: str, doc: dict, docs: dict) -> list:
                'speed-handover-cost': _why_handover_cost, 'ues': _why_ues,
                'gap-cdf': _why_gap, 'intervals': _why_intervals,
                'robustness': _why_robustness, 'runtime': _why_runtime,
-               'ablation': _why_ablation}.get(name, lambda doc, docs: [])
+               'ablation': _why_ablation,
+               'gap-decomposition': _why_gap_decomposition}.get(name, lambda doc, docs: [])
     facts = [f for f in explain(doc, docs) if f]
     return (['Why ours differs, from the measurements:', ''] + [f'- {f}' for f in facts]
             if facts else [])
@@ -392,3 +395,32 @@ def _f(value, digits: int = 3) -> str:
     if isinstance(value, float):
         return f'{value:.{digits}g}' if abs(value) < 100 else f'{value:.0f}'
     return str(value)
+
+
+def _why_gap_decomposition(doc, docs):
+    out = []
+    ceiling = doc.get('ceiling', {})
+    reads = [f'{_f(c.get("best"))} % at {v} m/s ({c.get("table_iii_ms")} ms)'
+             for v, c in ceiling.items() if c.get('best') is not None]
+    if reads:
+        out.append('ceiling (the smallest oracle gap at Table III\'s interval, over the '
+                   'paper / ji2024 / network criteria): ' + ', '.join(reads))
+    for name, chain in doc.get('chain', {}).items():
+        parts = (chain or {}).get('parts')
+        if not parts:
+            continue
+        out.append(f'{name} MSNN at {_f(chain["speed_mps"])} m/s (mean interval '
+                   f'{_f(chain["interval_ms"])} ms): measured gap {_f(chain["measured_gap_pct"])}'
+                   f' % = frontier {_f(parts["a_frontier"])} + oracle-with-GT-host vs frontier '
+                   f'{_f(parts["a2_oracle_gt_host_vs_frontier"])} + schedule '
+                   f'{_f(parts["b_schedule_msnn_vs_oracle"])} + host '
+                   f'{_f(parts["c_host_atcnn_vs_gt"])} + interaction '
+                   f'{_f(parts["d_interaction"])} pp (sum {_f(chain["sum_pct"])} %)')
+    ranking = [r for r in doc.get('ranking', []) if r.get('c') is not None]
+    if ranking:
+        best = ranking[0]
+        out.append(f'best oracle candidate by c: {best["criterion"]} labels at dG '
+                   f'{100 * best["degradation"]:g} %, c = {_f(best["c"])} (mean gap '
+                   f'{_f(best["mean_gap_pct"])} %, worst interval deviation '
+                   f'{_f(100 * best["worst_interval_deviation"])} %)')
+    return out
