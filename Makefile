@@ -92,7 +92,8 @@ models: venv train-venv
 	$(VENV)/bin/python -m hlwnet_ros.learning.train_rnn --data build/msnn/paper_train \
 		--per-type 2000 --out hlwnet_ros/models/rnn_ji2024.npz --no-progress
 
-# Every experiment of the paper with the default trial counts into results/, the
+# Every experiment of the paper with the default trial counts into results/ (with the
+# gap decomposition, which replays gap-cdf's runs and so comes after it), the
 # handover-cost variant, MS-ATCNN with the ji2024-criterion MSNN (the labels that track
 # Table III), then REPRODUCTION.md (finished trials are cached, so an interrupted run
 # resumes).

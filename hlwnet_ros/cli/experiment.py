@@ -27,7 +27,8 @@ DESCRIPTION = (
     'resumes. `all` runs every experiment, `reproduction` writes REPRODUCTION.md from the '
     'JSON files in DIR. Experiments: ' + ', '.join(NAMES) + ' (signalling, beyond the '
     'paper: throughput and handovers vs an emulated backhaul signalling delay, lockstep '
-    'node-graph runs).')
+    'node-graph runs; gap-decomposition, beyond the paper: gap-cdf\'s gap split into the '
+    'fixed-interval frontier, oracle intervals and the host model).')
 
 
 def add_parser(subparsers):
@@ -38,7 +39,8 @@ def add_parser(subparsers):
                    help='experiment: ' + ', '.join(NAMES) + ', all, or reproduction')
     p.add_argument('--out', required=True, metavar='DIR', help='output folder (created)')
     p.add_argument('--trials', type=int, metavar='K',
-                   help='trials per point (default 50; gap-cdf: runs, default 200; runtime: '
+                   help='trials per point (default 50; gap-cdf, gap-decomposition: runs, the '
+                        'first K of the same 200 draws, default 200; runtime: '
                         'snapshots per UE count, default 20; not used by ablation)')
     p.add_argument('--quick', action='store_true',
                    help='a smoke-sized sweep (fewer points, trials and seconds; <= 20 s)')

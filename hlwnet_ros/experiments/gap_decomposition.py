@@ -454,9 +454,28 @@ def markdown(doc: dict) -> str:
     lines += _chain_md(doc)
     lines += _bins_md(doc)
     lines += _ranking_md(doc)
-    lines += ['## How it is computed', '', (__doc__ or '').split('Approximation')[1].join(
-        ['Approximation', '']).strip() if 'Approximation' in (__doc__ or '') else '', '']
+    lines += ['## How it is computed', '', METHOD, '']
     return '\n'.join(lines).rstrip() + '\n'
+
+
+#: The method note of the Markdown (what is exact and what is approximated).
+METHOD = (
+    'Each run is recorded once (world, ATCNN@10ms hosts and GT hosts at every step, 2.01 s '
+    'past the end) and every schedule is evaluated on that recording with equal time '
+    'shares; ATCNN@T and MS-ATCNN evaluated this way equal the engine to the last bit (a '
+    'test checks it; the table above shows the difference on these runs). The oracle gives '
+    'a UE, at each of its updates, its label at that instant: the longest T <= 2 s (10 ms '
+    'grid, rule max) for which holding ATCNN\'s host keeps it within dG. The one '
+    'approximation: a label looks ahead against ATCNN@10ms, not against what the other UEs '
+    'do in the oracle run itself (paper: everyone else at ATCNN@10ms; ji2024 and network: '
+    'everyone frozen at t0); the schedule it yields is then evaluated exactly. The oracle '
+    'host keeps those update steps and takes GT\'s host (GT solved on each step\'s snapshot '
+    'with the trial\'s policy generator) instead of ATCNN\'s. The chain is a 2 x 2 of '
+    'schedule {oracle, MSNN} x host {GT, ATCNN} at the MSNN\'s mean interval, the oracle '
+    'cells read on the criterion with the smallest gap there: (a) + (a2) is the oracle with '
+    'GT hosts, (b) the MSNN schedule against it with GT hosts, (c) ATCNN against GT on the '
+    'oracle schedule, (d) the rest (b and c measured at the other level differ from these by '
+    'd). The sum is the replayed MS-ATCNN gap; the measured gap is the engine\'s.')
 
 
 def _chain_md(doc) -> list:
