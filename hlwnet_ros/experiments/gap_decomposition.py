@@ -348,8 +348,8 @@ def write_extra(out_dir, doc: dict) -> list:
     return [png, md]
 
 
-#: Line style of each oracle criterion in the figure.
-_STYLES = {'paper': '--', 'ji2024': ':', 'network': '-.'}
+#: Colour of each oracle criterion in the figure (GT-host curves: the same, dotted, faint).
+_COLOURS = {'paper': 'C0', 'ji2024': 'C1', 'network': 'C4'}
 
 
 def write_figure(path, doc: dict) -> None:
@@ -364,13 +364,13 @@ def write_figure(path, doc: dict) -> None:
         pts = doc['frontier'][v]
         ax.plot([p['interval_ms'] for p in pts], [p['gap_atcnn_pct'] for p in pts], 'k-o',
                 markersize=3, label='frontier (ATCNN@T)')
-        for c, style in _STYLES.items():
+        for c, colour in _COLOURS.items():
             curve = sorted((p['interval_ms'], p['gap_atcnn_pct'], p['gap_gt_pct'])
                            for p in doc['oracle'][c][v] if p['interval_ms'] is not None)
             if curve:
                 x, ya, yg = zip(*curve)
-                ax.plot(x, ya, style, color='C0', marker='.', label=f'oracle {c}')
-                ax.plot(x, yg, style, color='C2', marker='.', alpha=0.6,
+                ax.plot(x, ya, '--', color=colour, marker='.', label=f'oracle {c}')
+                ax.plot(x, yg, ':', color=colour, marker='x', markersize=3, alpha=0.45,
                         label=f'oracle {c}, GT host')
         for c, marker in (('paper', 'o'), ('ji2024', 's')):
             p = doc['msnn'][c][v]
