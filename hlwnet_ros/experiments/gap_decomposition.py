@@ -116,7 +116,7 @@ def run(cfg: Config, runner) -> dict:
     msnn = {c: {v: _point(rs, lambda r, c=c: r['msnn'][c]) for v, rs in by_speed.items()}
             for c in MSNN_CRITERIA}
     measured = {c: {v: _engine_gap(rs, c) for v, rs in by_speed.items()} for c in MSNN_CRITERIA}
-    ceiling = {v: _ceiling(oracle, v) for v in speeds}
+    ceiling = {v: _ceiling(oracle, frontier[v], v) for v in speeds}
     default = cfg.policy_options.get('msnn_criterion', 'paper')
     chain = {c: _chain(frontier, oracle, msnn[c], measured[c], speeds) for c in MSNN_CRITERIA}
     ranking = _ranking(oracle, runs, speeds)
@@ -212,14 +212,22 @@ def _table_iii(v):
     return dict(zip(paper.SPEEDS, paper.TABLE_III_MS)).get(int(v)) if v == int(v) else None
 
 
-def _ceiling(oracle, v) -> dict:
+def _ceiling(oracle, frontier, v) -> dict:
+    """Each oracle curve (and the frontier) read at Table III's interval of ``v``.
+
+    ``best`` is the smallest oracle read (the issue's ceiling); ``best_any`` also counts the
+    frontier, itself a (constant) interval model that may beat the oracles there.
+    """
     target = _table_iii(v)
     out = {'table_iii_ms': target}
     for c, curves in oracle.items():
         out[c] = None if target is None else read_curve(curves[v], target)
         out[f'{c}_gt_host'] = None if target is None else read_curve(curves[v], target, 'gt')
+    out['frontier'] = None if target is None else read_curve(frontier, target)
     found = [out[c] for c in oracle if out[c] is not None]
     out['best'] = min(found) if found else None
+    both = found + ([out['frontier']] if out['frontier'] is not None else [])
+    out['best_any'] = min(both) if both else None
     return out
 
 
@@ -431,14 +439,14 @@ def markdown(doc: dict) -> str:
     lines += ['', '## Ceiling at Table III\'s intervals', '',
               'Each oracle curve read at Table III\'s mean interval (linear; - = outside the '
               'swept range).', '',
-              '| v (m/s) | Table III ms | paper | ji2024 | network | best | best, GT host |',
-              '|---|---|---|---|---|---|---|']
+              '| v (m/s) | Table III ms | paper | ji2024 | network | best (ceiling) | best, GT '
+              'host | frontier |', '|---|---|---|---|---|---|---|---|']
     for v in speeds:
         ce = doc['ceiling'][v]
         gt = [ce[f'{c}_gt_host'] for c in doc['oracle'] if ce.get(f'{c}_gt_host') is not None]
         lines.append(f'| {v} | {ce["table_iii_ms"] or "-"} | {_f(ce["paper"])} | '
                      f'{_f(ce["ji2024"])} | {_f(ce["network"])} | {_f(ce["best"])} | '
-                     f'{_f(min(gt) if gt else None)} |')
+                     f'{_f(min(gt) if gt else None)} | {_f(ce["frontier"])} |')
     lines += ['', '## MS-ATCNN with the shipped MSNNs', '',
               '| MSNN | v (m/s) | interval ms | gap % (replay) | gap % (engine) | gap % with '
               'GT host |', '|---|---|---|---|---|---|']
