@@ -69,3 +69,14 @@ def test_files_and_bad_input(quick, tmp_path):
                           '--out', str(tmp_path), '--no-cache', '--quiet']) == 2
     json.dumps(doc)  # JSON-safe
     assert dataclasses.asdict(cfg)['trials'] == 4
+
+
+def test_curve_and_hull_reads():
+    curve = [{'interval_ms': 100.0, 'gap_atcnn_pct': 2.0},
+             {'interval_ms': 300.0, 'gap_atcnn_pct': 6.0}]
+    assert gd.read_curve(curve, 200.0) == pytest.approx(4.0)
+    assert gd.read_curve(curve, 50.0) is None  # no extrapolation
+    points = [(10.0, 0.0), (100.0, 5.0), (1000.0, 10.0), (2000.0, 40.0)]
+    assert gd.hull_read(points, 100.0) == pytest.approx(10.0 * 90 / 990)  # (100, 5) is above
+    assert gd.hull_read(points, 1500.0) == pytest.approx(25.0)
+    assert gd.hull_read(points, 5.0) is None

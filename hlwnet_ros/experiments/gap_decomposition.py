@@ -33,6 +33,7 @@ GT@D reads those solves (a GT run at D would draw its own).
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -44,7 +45,7 @@ from hlwnet_ros.experiments.runner import ExperimentConfig, Point
 
 NAME = 'gap-decomposition'
 TITLE = 'Decomposition of the gap of MS-ATCNN to ATCNN@10ms: frontier, oracle intervals, host'
-PLOT = PlotSpec(TITLE, 'mean update interval (ms)', 'gap to ATCNN@10ms (%)')
+PLOT = PlotSpec(TITLE, 'mean update interval (ms)', 'gap to ATCNN@10ms (%)', kind='custom')
 #: Fixed update intervals of the frontier, ms.
 INTERVALS_MS = (10, 50, 100, 200, 300, 450, 700, 1000, 2000)
 #: The issue's tolerances dG (the candidates of the ranking).
@@ -66,6 +67,11 @@ class Config(ExperimentConfig):
     """gap-cdf's population (``trials`` = runs, the first of gap-cdf's 200 draws)."""
 
     trials: int = 200
+    engine_runs: Optional[int] = None
+    """Cross-check the replayed MS-ATCNN against engine runs on the first this many runs
+    (None = all; in ``make paper`` they are gap-cdf's own, cached). Where the engine did not
+    run every run of a v-bar, the chain's measured gap is the replay's (which the engine
+    matches to the last bit wherever both ran)."""
 
     @classmethod
     def quick(cls) -> 'Config':
@@ -83,6 +89,8 @@ def engine_points(cfg: Config) -> list:
     out = []
     for criterion in MSNN_CRITERIA:
         for k, (ues, speed) in enumerate(gap_cdf.draws(_gap_cfg(cfg))):
+            if cfg.engine_runs is not None and k >= cfg.engine_runs:
+                break
             # the default criterion without the option: the very points of gap-cdf (cached)
             options = {} if criterion == 'paper' else {'msnn_criterion': criterion}
             out.append(Point(criterion, k, cfg.run_config(
@@ -195,7 +203,8 @@ def _engine_gap(runs, criterion):
         return None
     gaps = [100.0 * (ideal - e['mbps']) / ideal for ideal, e in got]
     return {'gap_pct': float(np.mean(gaps)), 'gap_ci95': ci95_half_width(gaps),
-            'interval_ms': 1000.0 * float(np.mean([e['interval_s'] for _, e in got]))}
+            'interval_ms': 1000.0 * float(np.mean([e['interval_s'] for _, e in got])),
+            'runs': len(got), 'of_runs': len(runs)}
 
 
 def read_curve(curve, interval_ms, host='atcnn'):
@@ -206,6 +215,25 @@ def read_curve(curve, interval_ms, host='atcnn'):
         return None
     xs, ys = zip(*pts)
     return float(np.interp(interval_ms, xs, ys))
+
+
+def hull_read(points, x):
+    """The lower convex hull of ``(interval, gap)`` points read at ``x`` (None outside).
+
+    An optimistic bound: it assumes a schedule that mixes two measured ones across UEs
+    lands on the line between them.
+    """
+    pts = sorted(set(points))
+    hull = []
+    for p in pts:  # Andrew's monotone chain, lower part
+        while len(hull) >= 2 and ((hull[-1][0] - hull[-2][0]) * (p[1] - hull[-2][1])
+                                  - (hull[-1][1] - hull[-2][1]) * (p[0] - hull[-2][0])) <= 0:
+            hull.pop()
+        hull.append(p)
+    if not hull or not hull[0][0] <= x <= hull[-1][0]:
+        return None
+    xs, ys = zip(*hull)
+    return float(np.interp(x, xs, ys))
 
 
 def _table_iii(v):
@@ -224,6 +252,10 @@ def _ceiling(oracle, frontier, v) -> dict:
         out[c] = None if target is None else read_curve(curves[v], target)
         out[f'{c}_gt_host'] = None if target is None else read_curve(curves[v], target, 'gt')
     out['frontier'] = None if target is None else read_curve(frontier, target)
+    points = [(p['interval_ms'], p['gap_atcnn_pct']) for p in frontier] + [
+        (p['interval_ms'], p['gap_atcnn_pct']) for curves in oracle.values() for p in curves[v]
+        if p['interval_ms'] is not None]
+    out['hull'] = None if target is None else hull_read(points, target)
     found = [out[c] for c in oracle if out[c] is not None]
     out['best'] = min(found) if found else None
     both = found + ([out['frontier']] if out['frontier'] is not None else [])
@@ -239,8 +271,12 @@ def _chain(frontier, oracle, msnn, measured, speeds):
     f_a = read_curve(frontier[v], interval)
     reads = {c: read_curve(curves[v], interval) for c, curves in oracle.items()}
     usable = {c: g for c, g in reads.items() if g is not None}
+    engine = measured[v]
+    complete = engine is not None and engine['runs'] == engine['of_runs']
     out = {'speed_mps': v, 'interval_ms': interval, 'oracle_at_interval': reads,
-           'measured_gap_pct': None if measured[v] is None else measured[v]['gap_pct'],
+           'measured_gap_pct': engine['gap_pct'] if complete else ms['gap_atcnn_pct'],
+           'measured_by': 'engine' if complete else
+           f'replay (engine on {engine["runs"] if engine else 0} of {ms["runs"]} runs)',
            'replayed_gap_pct': ms['gap_atcnn_pct']}
     if f_a is None or not usable:
         out['missing'] = 'the frontier or every oracle curve misses the MSNN interval'
@@ -438,23 +474,28 @@ def markdown(doc: dict) -> str:
             lines.append(f'| {c} | {100 * dg:g} % | ' + ' | '.join(cells) + ' |')
     lines += ['', '## Ceiling at Table III\'s intervals', '',
               'Each oracle curve read at Table III\'s mean interval (linear; - = outside the '
-              'swept range).', '',
+              'swept range); frontier = ATCNN at that fixed interval; hull = the lower convex '
+              'hull of every frontier and oracle point there (optimistic: it assumes mixing two '
+              'schedules across UEs lands on the line between them).', '',
               '| v (m/s) | Table III ms | paper | ji2024 | network | best (ceiling) | best, GT '
-              'host | frontier |', '|---|---|---|---|---|---|---|---|']
+              'host | frontier | hull (optimistic) |', '|---|---|---|---|---|---|---|---|---|']
     for v in speeds:
         ce = doc['ceiling'][v]
         gt = [ce[f'{c}_gt_host'] for c in doc['oracle'] if ce.get(f'{c}_gt_host') is not None]
         lines.append(f'| {v} | {ce["table_iii_ms"] or "-"} | {_f(ce["paper"])} | '
                      f'{_f(ce["ji2024"])} | {_f(ce["network"])} | {_f(ce["best"])} | '
-                     f'{_f(min(gt) if gt else None)} | {_f(ce["frontier"])} |')
+                     f'{_f(min(gt) if gt else None)} | {_f(ce["frontier"])} | '
+                     f'{_f(ce["hull"])} |')
     lines += ['', '## MS-ATCNN with the shipped MSNNs', '',
               '| MSNN | v (m/s) | interval ms | gap % (replay) | gap % (engine) | gap % with '
               'GT host |', '|---|---|---|---|---|---|']
     for c, points in doc['msnn'].items():
         for v in speeds:
             p, m = points[v], doc['measured_gap_pct'][c][v]
+            engine = '-' if not m else (f'{_f(m["gap_pct"])}' + (
+                '' if m['runs'] == m['of_runs'] else f' ({m["runs"]} runs)'))
             lines.append(f'| {c} | {v} | {_f(p["interval_ms"], 0)} | {_f(p["gap_atcnn_pct"])}'
-                         f' | {_f(m and m["gap_pct"])} | {_f(p["gap_gt_pct"])} |')
+                         f' | {engine} | {_f(p["gap_gt_pct"])} |')
     fid = doc.get('engine_fidelity', {})
     lines += ['', 'Replay vs engine, largest difference over the runs: ' + '; '.join(
         f'{c}: {_f(f["max_abs_mbps"], 6)} Mbps, {_f(f["max_abs_interval_ms"], 6)} ms'
@@ -492,7 +533,7 @@ def _chain_md(doc) -> list:
         if ch is None:
             continue
         head = (f'{c} MSNN at {ch["speed_mps"]:g} m/s, mean interval '
-                f'{_f(ch["interval_ms"], 0)} ms; measured gap (engine) '
+                f'{_f(ch["interval_ms"], 0)} ms; measured gap ({ch["measured_by"]}) '
                 f'{_f(ch["measured_gap_pct"], 2)} %, replayed {_f(ch["replayed_gap_pct"], 2)} %')
         if 'parts' not in ch:
             lines += [f'- {head}: {ch.get("missing")}', '']

@@ -36,7 +36,8 @@ class PlotSpec:
     xlabel: str
     ylabel: str
     kind: str = 'line'
-    """``line`` (x vs y with bands), ``cdf`` (step curve) or ``bar`` (grouped by x)."""
+    """``line`` (x vs y with bands), ``cdf`` (step curve), ``bar`` (grouped by x) or
+    ``custom`` (the experiment's ``write_extra`` draws the PNG)."""
     logy: bool = False
 
 
@@ -195,6 +196,8 @@ def _paper_at(doc: dict, name: str, x):
 
 def write_png(path, doc: dict, plot: PlotSpec) -> None:
     """The figure: our series with 95 % bands, the paper's stated values as hollow markers."""
+    if plot.kind == 'custom':
+        return
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
