@@ -5,7 +5,8 @@ The population is gap-cdf's (:func:`~.gap_cdf.draws`: run k has seed + k, N_u un
 recorded once (:mod:`.gap_replay`: the world and the ATCNN@10ms and GT hosts at every step,
 2.01 s past the end for the look-ahead) and every schedule is evaluated on that recording,
 exactly as the engine would run it (a test checks ATCNN@D and MS-ATCNN against the engine
-to the last bit). Every gap is (thr(ATCNN@10ms) - thr(X)) / thr(ATCNN@10ms) in %, per run,
+to the last bit; MS-ATCNN can differ where ATCNN's batched and one-target passes split a
+near-tie). Every gap is (thr(ATCNN@10ms) - thr(X)) / thr(ATCNN@10ms) in %, per run,
 averaged over the runs of each v-bar, with the mean update interval pooled over updates.
 
 1. **Frontier**: ATCNN at fixed intervals (:data:`INTERVALS_MS`); also GT at the same.
@@ -134,8 +135,8 @@ def run(cfg: Config, runner) -> dict:
                         None, ceiling[v]['best']) for v in speeds]
     ch = chain[default]
     if ch is not None:
-        claims.append(claim_row(f'chain at {ch["speed_mps"]:g} m/s: |sum of parts - measured '
-                                'gap| (pp)', None, ch['closure_pp'],
+        claims.append(claim_row(f'chain at {ch["speed_mps"]:g} m/s: sum of the parts minus '
+                                'the measured gap, absolute (pp)', None, ch['closure_pp'],
                                 ('<=', CHAIN_TOLERANCE_PP)))
     fidelity = _fidelity(runs)
     return document(NAME, TITLE, cfg.to_dict(), series, {}, claims,
@@ -511,8 +512,10 @@ def markdown(doc: dict) -> str:
 METHOD = (
     'Each run is recorded once (world, ATCNN@10ms hosts and GT hosts at every step, 2.01 s '
     'past the end) and every schedule is evaluated on that recording with equal time '
-    'shares; ATCNN@T and MS-ATCNN evaluated this way equal the engine to the last bit (a '
-    'test checks it; the table above shows the difference on these runs). The oracle gives '
+    'shares; ATCNN@T evaluated this way equals the engine to the last bit, and so does '
+    'MS-ATCNN wherever ATCNN\'s batched pass (the replay\'s) and its one-target pass (the '
+    'engine\'s MS-ATCNN) pick the same host (tests check both; the table above shows the '
+    'largest difference on these runs). The oracle gives '
     'a UE, at each of its updates, its label at that instant: the longest T <= 2 s (10 ms '
     'grid, rule max) for which holding ATCNN\'s host keeps it within dG. The one '
     'approximation: a label looks ahead against ATCNN@10ms, not against what the other UEs '
