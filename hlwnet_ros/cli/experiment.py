@@ -17,7 +17,7 @@ from hlwnet_ros.errors import ConfigError
 #: Experiment names (the keys of ``hlwnet_ros.experiments.EXPERIMENTS``), kept here so that
 #: ``hlwnet --help`` need not import the experiments package.
 NAMES = ('update-schemes', 'speed', 'ues', 'gap-cdf', 'intervals', 'robustness', 'runtime',
-         'ablation', 'signalling')
+         'ablation', 'signalling', 'gap-decomposition')
 
 DESCRIPTION = (
     'Run one experiment of the paper and write DIR/NAME.json, .csv, .png (the figure redrawn '
@@ -27,7 +27,8 @@ DESCRIPTION = (
     'resumes. `all` runs every experiment, `reproduction` writes REPRODUCTION.md from the '
     'JSON files in DIR. Experiments: ' + ', '.join(NAMES) + ' (signalling, beyond the '
     'paper: throughput and handovers vs an emulated backhaul signalling delay, lockstep '
-    'node-graph runs).')
+    'node-graph runs; gap-decomposition, beyond the paper: gap-cdf\'s gap split into the '
+    'fixed-interval frontier, oracle intervals and the host model).')
 
 
 def add_parser(subparsers):
@@ -40,7 +41,8 @@ def add_parser(subparsers):
                    help='output folder (created); a rerun reuses the finished trials of the '
                         'trial cache (--cache-dir) and rewrites NAME.* in DIR from them')
     p.add_argument('--trials', type=int, metavar='K',
-                   help='trials per point (default 50; gap-cdf: runs, default 200; runtime: '
+                   help='trials per point (default 50; gap-cdf, gap-decomposition: runs, the '
+                        'first K of the same 200 draws, default 200; runtime: '
                         'snapshots per UE count, default 20; not used by ablation)')
     p.add_argument('--quick', action='store_true',
                    help='a smoke-sized sweep (fewer points, trials and seconds; <= 20 s)')
