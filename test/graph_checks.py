@@ -53,7 +53,7 @@ def bag_problems(folder, n_steps, step_s) -> list:
 
 
 def kill_at_step(state, name, step, sig, flag=None):
-    """An ``on_discovered`` hook: send ``sig`` to process ``name`` when ``step`` is served.
+    """An ``on_discovered`` hook: send ``sig`` to process ``name`` once ``step`` is served.
 
     ``state['procs']`` must hold the run's processes (``adjust_processes``); once the signal
     is sent, ``state[flag]`` (default: ``name``) is True.
@@ -64,7 +64,7 @@ def kill_at_step(state, name, step, sig, flag=None):
         from hlwnet_ros.middleware import get_message_type
 
         def on_step(msg):
-            if msg.step == step and flag not in state:
+            if msg.step >= step and flag not in state:  # its reader may match late
                 state[flag] = True
                 next(p for p in state['procs'] if p.name == name).signal(sig)
         probe.create_subscription(get_message_type(topics.TYPES[topics.THROUGHPUT]),

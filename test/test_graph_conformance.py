@@ -23,7 +23,7 @@ def test_check_graph_passes_on_a_composed_gt_graph(monkeypatch, request, tmp_pat
     from hlwnet_ros.cli import check
     args = argparse.Namespace(ues=2, policy='gt', interval=0.1, options=[], duration=1.0,
                               compose=True, out=str(tmp_path / 'run'),
-                              json=str(tmp_path / 'checks.json'))
+                              json=str(tmp_path / 'checks.json'), overwrite=False)
     assert check.run(args) == 0
     checks = json.loads((tmp_path / 'checks.json').read_text())
     assert all(c['ok'] for c in checks)

@@ -43,7 +43,8 @@ def _run(cfg, out, markers=True):
 def test_lockstep_graph_equals_the_engine(domain, tmp_path, msnn_dir, policy, interval, seed):
     """6 UEs over 2 s at 3 m/s: the summary is the engine's (gt without the markers)."""
     cfg = RunConfig(policy=policy, interval_s=interval, ues=6, speed_mps=3.0, duration_s=2.0,
-                    seed=seed, policy_options={'msnn_models': str(msnn_dir)})
+                    seed=seed, policy_options={'msnn_models': str(msnn_dir)}
+                    if policy == 'ms-atcnn' else {})
     summary = _run(cfg, tmp_path / 'run', markers=policy != 'gt')
     assert differences(summary, engine_summary(cfg)) == []
     graph = summary['graph']

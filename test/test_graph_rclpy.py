@@ -59,7 +59,8 @@ def test_lockstep_graph_on_rclpy_equals_the_engine(domain, tmp_path, msnn_dir, p
     """Separate rclpy processes in lockstep: the summary is the engine's."""
     cfg = RunConfig(policy=policy, interval_s=interval, ues=ues, speed_mps=3.0 if ues == 6
                     else 5.0, duration_s=2.0 if ues == 6 else 1.0, seed=seed,
-                    policy_options={'msnn_models': str(msnn_dir)})
+                    policy_options={'msnn_models': str(msnn_dir)}
+                    if policy == 'ms-atcnn' else {})
     summary = run_on_rclpy(cfg, tmp_path / 'run', domain)
     assert differences(summary, engine_summary(cfg)) == []
     graph = summary['graph']

@@ -8,7 +8,6 @@ import json
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from hlwnet_ros.cli.main import main as hlwnet
@@ -115,26 +114,40 @@ mw.shutdown()
 '''
 
 
+LISTENER = r'''
+import json, sys, time
+import hlwnet_ros.middleware as mw
+from hlwnet_ros.middleware import qos
+node = mw.Node('listener', argv=[], domain_id=int(sys.argv[1]))
+t = mw.get_message_type('hlwnet_msgs/msg/StepDone')
+got = []
+node.create_subscription(t, '/hlwnet/step_done', got.append, qos.RELIABLE(10))
+heard = node.wait_for(lambda: len(got) >= 5, 10.0)
+end = time.monotonic() + 2.0
+while time.monotonic() < end:
+    mw.spin_once(node, timeout_sec=0.05)
+print(json.dumps({'heard': heard, 'steps': sorted({int(m.step) for m in got}),
+                  'publishers': node.count_publishers('/hlwnet/step_done')}))
+mw.shutdown()
+'''
+
+
 def test_two_domains_never_see_each_other(domain, tmp_path):
-    """A talker on domain A and one on domain B: a listener on B hears only B's."""
-    import hlwnet_ros.middleware as mw
-    from hlwnet_ros.middleware import qos
+    """A talker on domain A and one on domain B: a listener on B hears only B's.
+
+    Each end is its own process, as ROS nodes are (rclpy holds one domain per context).
+    """
     other = domain % 100 + 1  # another domain in 1..101
-    procs = [subprocess.Popen([sys.executable, '-c', PUBLISHER, str(d), '6'], cwd=ROOT,
+    procs = [subprocess.Popen([sys.executable, '-c', PUBLISHER, str(d), '8'], cwd=ROOT,
                               stdout=subprocess.PIPE, text=True) for d in (other, domain)]
     try:
         assert all(p.stdout.readline().strip() == 'up' for p in procs)
-        node = mw.Node('listener', argv=[], domain_id=domain)
-        t = mw.get_message_type('hlwnet_msgs/msg/StepDone')
-        got = []
-        node.create_subscription(t, '/hlwnet/step_done', got.append, qos.RELIABLE(10))
-        assert node.wait_for(lambda: len(got) >= 5, 10.0), 'the own domain was not heard'
-        end = time.monotonic() + 2.0
-        while time.monotonic() < end:
-            mw.spin_once(node, timeout_sec=0.05)
-        assert {int(m.step) for m in got} == {domain}
-        assert node.count_publishers('/hlwnet/step_done') == 1
+        done = subprocess.run([sys.executable, '-c', LISTENER, str(domain)], cwd=ROOT,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr[-2000:]
+        report = json.loads(done.stdout.strip().splitlines()[-1])
+        assert report['heard'], 'the own domain was not heard'
+        assert report['steps'] == [domain] and report['publishers'] == 1
     finally:
-        mw.shutdown()
         for p in procs:
             p.wait(timeout=20)

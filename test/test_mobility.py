@@ -156,7 +156,8 @@ def test_per_leg_and_range_speeds_are_deterministic(name):
     ((7.3, 2.9), 0.1, (10.0, 40.0)),    # steps longer than the room is wide
 ])
 def test_ues_stay_in_the_room(name, room, dt, speed_range):
-    sc = SC.replace(room_length_m=room[0], room_width_m=room[1], lifi_spacing_m=0.5)
+    sc = SC.replace(room_length_m=room[0], room_width_m=room[1], lifi_spacing_m=0.5,
+                    wifi_x_m=room[0] / 2, wifi_y_m=room[1] / 2)  # its AP inside the room
     trace = _model(name, n=40, sc=sc, speed_range=speed_range).trace(500, dt)
     assert trace.min() >= 0.0
     assert (trace[..., 0] <= room[0]).all() and (trace[..., 1] <= room[1]).all()

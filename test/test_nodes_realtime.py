@@ -1,7 +1,10 @@
 """Realtime pacing and the emulated backhaul delay without a graph: parsing, seeds, deadlines."""
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -219,31 +222,46 @@ def test_set_fifo_changes_a_threads_policy_and_back():
         thread.join()
 
 
-def test_a_realtime_ap_reads_only_the_newest_step_announcement(domain, monkeypatch):
+NEWEST_ONLY = r'''
+import json
+from hlwnet_ros.middleware import cyclone_backend as mw
+from hlwnet_ros.nodes import priority, topics
+fifo = []  # no real priorities: what the AP asks for is recorded
+priority.set_nice = lambda value: None
+priority.set_fifo = lambda tids, prio: fifo.append(prio)
+from hlwnet_ros.nodes.access_point import AccessPoint
+ap = AccessPoint(['--ros-args', '-p', 'ap_id:=0', '-p', 'mode:=realtime'])
+sim = mw.Node('room_sim', argv=[])
+step_done = mw.get_message_type(topics.TYPES[topics.UES_DONE])
+everything = []
+sim.create_subscription(step_done, topics.UES_DONE, everything.append,
+                        topics.QOS[topics.UES_DONE])
+pub = sim.create_publisher(step_done, topics.UES_DONE, topics.QOS[topics.UES_DONE])
+matched = sim.wait_for(lambda: pub.get_subscription_count() == 2, 10.0)
+for step in range(5):
+    pub.publish(step_done(step=step, role=step_done.ROLE_SIMULATOR))
+arrived = sim.wait_for(lambda: len(everything) == 5, 5.0)
+print(json.dumps({'matched': matched, 'arrived': arrived,
+                  'delivered': ap.deliver_pending(ap._ues_done_sub), 'told': ap._told,
+                  'fifo': fifo, 'want_fifo': priority.AP_FIFO_PRIORITY}))
+mw.shutdown()
+'''
+
+
+def test_a_realtime_ap_reads_only_the_newest_step_announcement(domain):
     """Five announcements slept through: a realtime AP decodes one (the newest), not five.
 
     It reads them at an admission or a release, inside the handover legs being timed; a
-    reader with the topic's own keep-all QoS would have all five waiting.
+    reader with the topic's own keep-all QoS would have all five waiting. The Cyclone
+    backend's readers can hold samples without waking the loop (rclpy's executor takes
+    every sample as it comes), so this runs on Cyclone DDS, in a process of its own (a
+    node module binds its backend when it is first imported).
     """
-    from hlwnet_ros.middleware import cyclone_backend as mw
-    from hlwnet_ros.nodes import topics
-    from hlwnet_ros.nodes.access_point import AccessPoint
-    fifo = []  # pytest's own threads keep their priority
-    monkeypatch.setattr(priority_module, 'set_nice', lambda value: None)
-    monkeypatch.setattr(priority_module, 'set_fifo', lambda tids, prio: fifo.append(prio))
-    try:
-        ap = AccessPoint(['--ros-args', '-p', 'ap_id:=0', '-p', 'mode:=realtime'])
-        sim = mw.Node('room_sim', argv=[])
-        step_done = sim.context.registry.message_class(topics.TYPES[topics.UES_DONE])
-        everything = []
-        sim.create_subscription(step_done, topics.UES_DONE, everything.append,
-                                topics.QOS[topics.UES_DONE])
-        pub = sim.create_publisher(step_done, topics.UES_DONE, topics.QOS[topics.UES_DONE])
-        assert sim.wait_for(lambda: pub.get_subscription_count() == 2, 10.0)
-        for step in range(5):
-            pub.publish(step_done(step=step, role=step_done.ROLE_SIMULATOR))
-        assert sim.wait_for(lambda: len(everything) == 5, 5.0)
-        assert ap.deliver_pending(ap._ues_done_sub) == 1
-        assert ap._told == 4 and fifo == [priority_module.AP_FIFO_PRIORITY]  # run begun
-    finally:
-        mw.shutdown()
+    env = dict(os.environ, HLWNET_MIDDLEWARE='cyclonedds')
+    done = subprocess.run([sys.executable, '-c', NEWEST_ONLY], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got['matched'] and got['arrived']
+    assert got['delivered'] == 1
+    assert got['told'] == 4 and got['fifo'] == [got['want_fifo']]  # run begun
