@@ -41,9 +41,12 @@ def domain(monkeypatch, request):
     from hlwnet_ros.middleware import backend
     from hlwnet_ros.middleware.testing import isolate
     chosen = getattr(request, 'param', None)
-    if chosen is not None:
-        monkeypatch.setenv(backend.ENV, chosen)
-    return isolate(monkeypatch, request.node.name)
+    domain_id = isolate(monkeypatch, request.node.name)
+    if chosen is None:
+        yield domain_id
+        return
+    with backend.using(chosen):  # this process's nodes, probe and bindings on it too
+        yield domain_id
 
 
 def pytest_generate_tests(metafunc):
@@ -63,7 +66,5 @@ def mw(request, monkeypatch):
     from hlwnet_ros.middleware import backend
     from hlwnet_ros.middleware.testing import isolate
     isolate(monkeypatch, request.node.name)
-    monkeypatch.setenv(backend.ENV, request.param)
-    module = backend.load(request.param)
-    yield module
-    module.shutdown()
+    with backend.using(request.param):  # shuts the backend down on the way out
+        yield backend.load(request.param)

@@ -66,12 +66,36 @@ def load(name=None):
     return importlib.import_module(MODULES[name])
 
 
+NODE_MODULES = ('hlwnet_ros.nodes.common', 'hlwnet_ros.nodes.access_point',
+                'hlwnet_ros.nodes.ue_agent', 'hlwnet_ros.nodes.room_sim',
+                'hlwnet_ros.nodes.lb_controller', 'hlwnet_ros.nodes.metrics_recorder',
+                'hlwnet_ros.nodes.visualizer')
+"""The modules that bind the backend when imported (``from hlwnet_ros.middleware import
+Node``: a node class's base is fixed when its ``class`` statement runs)."""
+
+
+def rebind_nodes() -> None:
+    """Re-run the node modules already imported, so they take the backend selected now.
+
+    For a process that switches backends (:class:`using`: benchmarks, tests): without it a
+    node class made under one backend would run beside the other's message types. Code
+    that holds a node class from before keeps that one; ``graph.compose`` and
+    ``graph.inprocess`` import theirs when they run.
+    """
+    import sys
+    for name in NODE_MODULES:
+        module = sys.modules.get(name)
+        if module is not None:
+            importlib.reload(module)
+
+
 class using:  # noqa: N801 - used as a context manager, like a function
     """``with using('rclpy'): ...``: this process's middleware is ``name`` inside the block.
 
-    Sets ``HLWNET_MIDDLEWARE`` and forgets the package's bindings of ``Node``, ``spin``
-    & co. (made on first use), shutting the backend down on the way out; for benchmarks
-    that run one backend after the other in one process.
+    Sets ``HLWNET_MIDDLEWARE``, forgets the package's bindings of ``Node``, ``spin`` & co.
+    (made on first use) and rebinds the node modules (:func:`rebind_nodes`), shutting the
+    backend down on the way out; for benchmarks and tests that run one backend after the
+    other in one process.
     """
 
     def __init__(self, name: str):
@@ -90,6 +114,7 @@ class using:  # noqa: N801 - used as a context manager, like a function
         self._saved = os.environ.get(ENV)
         os.environ[ENV] = self.name
         self._forget()
+        rebind_nodes()
         return self
 
     def __exit__(self, *exc):
@@ -99,4 +124,5 @@ class using:  # noqa: N801 - used as a context manager, like a function
         else:
             os.environ[ENV] = self._saved
         self._forget()
+        rebind_nodes()
         return False
