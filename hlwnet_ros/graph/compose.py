@@ -27,6 +27,8 @@ def node_argv(base, name, **params) -> list:
 
 def build_nodes(argv, recorder=True) -> list:
     """Every node of the run described by ``argv``'s ROS arguments (room_sim first)."""
+    from hlwnet_ros.middleware.backend import rebind_stale_nodes
+    rebind_stale_nodes()  # node classes made under another backend, earlier in this process
     from hlwnet_ros.nodes.access_point import AccessPoint
     from hlwnet_ros.nodes.deciders import uses_controller
     from hlwnet_ros.nodes.room_sim import RoomSim

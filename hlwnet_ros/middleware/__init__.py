@@ -12,10 +12,11 @@
             self.pub = self.create_publisher(Ping, '/chatter', RELIABLE(10))
             self.create_timer(0.1, lambda: self.pub.publish(Ping(origin=self.get_name())))
 
-The backend is chosen once per process (:mod:`.backend`: ``HLWNET_MIDDLEWARE=rclpy`` or
-``cyclonedds``; ``auto`` is Cyclone DDS for now) the first time ``Node``, ``spin`` & co. are
-looked up here, so importing the QoS profiles or the ``--ros-args`` parser alone loads no
-DDS library.
+The backend (:mod:`.backend`: ``HLWNET_MIDDLEWARE=rclpy`` or ``cyclonedds``; ``auto``
+takes rclpy where it is importable) is looked up when ``Node``, ``spin`` & co. are, so
+importing the QoS profiles or the ``--ros-args`` parser alone loads no DDS library; each
+lookup follows ``HLWNET_MIDDLEWARE`` as it is then (a process that changes it gets the
+other backend's names, never a mix).
 """
 
 from hlwnet_ros.middleware.futures import Future
@@ -37,12 +38,18 @@ def backend_name() -> str:
     return load().NAME
 
 
+_resolved = {}
+"""``(HLWNET_MIDDLEWARE value, name) -> object``: what each lookup found."""
+
+
 def __getattr__(name):
     if name in _BACKEND_NAMES:
-        from hlwnet_ros.middleware.backend import load
-        value = getattr(load(), name)
-        globals()[name] = value
-        return value
+        import os
+        from hlwnet_ros.middleware.backend import ENV, load
+        key = (os.environ.get(ENV), name)
+        if key not in _resolved:
+            _resolved[key] = getattr(load(), name)
+        return _resolved[key]
     if name == 'run_node':
         from hlwnet_ros.middleware.entry import run_node
         return run_node

@@ -74,6 +74,17 @@ NODE_MODULES = ('hlwnet_ros.nodes.common', 'hlwnet_ros.nodes.access_point',
 Node``: a node class's base is fixed when its ``class`` statement runs)."""
 
 
+def rebind_stale_nodes() -> None:
+    """:func:`rebind_nodes` if an imported node module holds another backend's ``Node``."""
+    import sys
+    import hlwnet_ros.middleware as mw
+    bound = ('Node', 'get_message_type', 'get_service_type')
+    modules = [sys.modules[name] for name in NODE_MODULES if name in sys.modules]
+    if any(getattr(module, attr) is not getattr(mw, attr)
+           for module in modules for attr in bound if hasattr(module, attr)):
+        rebind_nodes()
+
+
 def rebind_nodes() -> None:
     """Re-run the node modules already imported, so they take the backend selected now.
 
