@@ -73,11 +73,15 @@ class Replayer:
 
     def _publishers(self, node, bag):
         reg = bag.registry
+        on_rclpy = any(cls.__module__ == 'hlwnet_ros.middleware.rclpy_backend'
+                       for cls in type(node).__mro__)  # the node's backend, not the default
         pubs = {}
         for info in bag.topics():
             if self.topics is not None and info.name not in self.topics:
                 continue
-            msg_type = reg.message_class(schemas.real_type(reg, info.type))
+            name = schemas.real_type(reg, info.type)
+            # rclpy publishes with its own (rosidl) classes; the bytes sent are the bag's
+            msg_type = _rosidl_class(name) if on_rclpy else reg.message_class(name)
             pubs[info.name] = node.create_publisher(
                 msg_type, info.name, metadata.qos_from_profiles(info.qos_profiles))
         return pubs
@@ -129,3 +133,12 @@ class Replayer:
 
     def _spin_for(self, mw, node, seconds):
         self._spin_until(mw, node, time.monotonic() + seconds)
+
+
+def _rosidl_class(type_name: str):
+    """The rosidl class of ``pkg/msg/Name`` or of a service's ``pkg/srv/Name_Event``."""
+    from hlwnet_ros.middleware import rclpy_backend
+    package, kind, name = type_name.split('/')
+    if kind == 'srv' and name.endswith('_Event'):
+        return rclpy_backend.get_service_type(f'{package}/srv/{name[:-len("_Event")]}').Event
+    return rclpy_backend.get_message_type(type_name)
