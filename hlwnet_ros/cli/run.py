@@ -17,9 +17,9 @@ import argparse
 import time
 
 DESCRIPTION = (
-    'Run one trial as a node graph over the middleware (Cyclone DDS, or rclpy with '
-    'HLWNET_MIDDLEWARE=rclpy): room_sim, one access_point per AP, one ue_agent per UE, '
-    'lb_controller for '
+    'Run one trial as a node graph over the middleware (rclpy and Fast DDS, or the Cyclone '
+    'DDS fallback with HLWNET_MIDDLEWARE=cyclonedds): room_sim, one access_point per AP, '
+    'one ue_agent per UE, lb_controller for '
     'network-centric policies such as gt, metrics_recorder and visualizer (the markers), '
     'each its own process '
     '(--compose: all in one). Waits until every node and endpoint is discovered, runs in '
