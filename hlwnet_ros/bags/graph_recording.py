@@ -18,6 +18,7 @@ calls too).
 
 from hlwnet_ros.bags.sink import BagSink
 from hlwnet_ros.bags.writer import BagRecorder
+from hlwnet_ros.middleware.names import endpoint_node_name
 
 
 def record_graph(node, path, n_ues, n_aps, services=True, visualizer=False,
@@ -99,11 +100,6 @@ def services_unmatched(node) -> list:
     out = []
     for name, topic, server in getattr(node, '_hlwnet_service_events', []):
         infos = node.get_publishers_info_by_topic(topic)
-        if not any(_node_name(info) == server for info in infos):
+        if not any(endpoint_node_name(info) == server for info in infos):
             out.append(name)
     return out
-
-
-def _node_name(info):
-    """Node name of an endpoint info (a dict on Cyclone DDS, rclpy's TopicEndpointInfo)."""
-    return info['node_name'] if isinstance(info, dict) else info.node_name

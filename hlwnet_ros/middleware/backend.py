@@ -75,11 +75,13 @@ Node``: a node class's base is fixed when its ``class`` statement runs)."""
 
 
 def rebind_stale_nodes() -> None:
-    """:func:`rebind_nodes` if an imported node module holds another backend's ``Node``."""
+    """:func:`rebind_nodes` if an imported node module holds another backend's names."""
     import sys
+    modules = [sys.modules[name] for name in NODE_MODULES if name in sys.modules]
+    if not modules:  # nothing bound yet: no backend to load either
+        return
     import hlwnet_ros.middleware as mw
     bound = ('Node', 'get_message_type', 'get_service_type')
-    modules = [sys.modules[name] for name in NODE_MODULES if name in sys.modules]
     if any(getattr(module, attr) is not getattr(mw, attr)
            for module in modules for attr in bound if hasattr(module, attr)):
         rebind_nodes()
@@ -103,10 +105,10 @@ def rebind_nodes() -> None:
 class using:  # noqa: N801 - used as a context manager, like a function
     """``with using('rclpy'): ...``: this process's middleware is ``name`` inside the block.
 
-    Sets ``HLWNET_MIDDLEWARE``, forgets the package's bindings of ``Node``, ``spin`` & co.
-    (made on first use) and rebinds the node modules (:func:`rebind_nodes`), shutting the
-    backend down on the way out; for benchmarks and tests that run one backend after the
-    other in one process.
+    Sets ``HLWNET_MIDDLEWARE`` (the package's lookups of ``Node``, ``spin`` & co. follow
+    it) and rebinds the node modules that hold the other backend's names
+    (:func:`rebind_stale_nodes`), shutting the backend down on the way out; for
+    benchmarks and tests that run one backend after the other in one process.
     """
 
     def __init__(self, name: str):
@@ -115,17 +117,10 @@ class using:  # noqa: N801 - used as a context manager, like a function
         self.name = name
         self._saved = None
 
-    @staticmethod
-    def _forget():
-        import hlwnet_ros.middleware as mw
-        for attr in mw._BACKEND_NAMES:
-            vars(mw).pop(attr, None)
-
     def __enter__(self):
         self._saved = os.environ.get(ENV)
         os.environ[ENV] = self.name
-        self._forget()
-        rebind_nodes()
+        rebind_stale_nodes()
         return self
 
     def __exit__(self, *exc):
@@ -134,6 +129,5 @@ class using:  # noqa: N801 - used as a context manager, like a function
             os.environ.pop(ENV, None)
         else:
             os.environ[ENV] = self._saved
-        self._forget()
-        rebind_nodes()
+        rebind_stale_nodes()
         return False

@@ -90,3 +90,12 @@ def ros_name_of(dds_name: str):
     if dds_name.startswith(REPLY_PREFIX + '/') and dds_name.endswith('Reply'):
         return 'service_reply', dds_name[len(REPLY_PREFIX):-len('Reply')]
     return None
+
+
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+"""The node name discovery gives an endpoint no node owns (a bare DDS reader)."""
+
+
+def endpoint_node_name(info) -> str:
+    """The node name of one ``get_*_info_by_topic`` entry (an rclpy object or a dict)."""
+    return info['node_name'] if isinstance(info, dict) else info.node_name

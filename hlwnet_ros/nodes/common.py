@@ -8,6 +8,7 @@ depend on that race. The clock still follows ``/clock`` with ``use_sim_time:=tru
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import get_message_type, get_service_type
+from hlwnet_ros.middleware.names import UNKNOWN_NODE, endpoint_node_name  # noqa: F401
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import stamp
 
@@ -83,15 +84,6 @@ class GraphNodeMixin:
         """Run after every spin; raises the error recorded by :meth:`fail`."""
         if self._fatal is not None:
             raise ConfigError(self._fatal)
-
-
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
-"""The node name discovery gives an endpoint no node owns (a bare DDS reader)."""
-
-
-def endpoint_node_name(info) -> str:
-    """The node name of one ``get_*_info_by_topic`` entry (an rclpy object or a dict)."""
-    return info['node_name'] if isinstance(info, dict) else info.node_name
 
 
 def graph_node_names(n_ues: int, n_aps: int) -> set:
