@@ -126,8 +126,9 @@ def write_workspace_pth(prefix: Path, install: Path) -> Path:
     module.write_text(
         '"""Written by tools/build_hlwnet_msgs.py: this venv sees the built hlwnet_msgs."""\n'
         'import os\nimport sys\n\n'
-        f'PREFIX = {str(install / PACKAGE)!r}\n'
-        f'SITE = {str(pkg_site)!r}\n\n\n'
+        # HLWNET_MSGS_PREFIX (as ros_env reads it) points the venv at another build
+        f'PREFIX = os.environ.get("HLWNET_MSGS_PREFIX") or {str(install / PACKAGE)!r}\n'
+        f'SITE = os.path.join(PREFIX, {str(pkg_site.relative_to(install / PACKAGE))!r})\n\n\n'
         'def _prepend(var, value):\n'
         '    parts = [p for p in os.environ.get(var, "").split(os.pathsep) if p]\n'
         '    if value not in parts:\n'
@@ -144,7 +145,7 @@ def write_workspace_pth(prefix: Path, install: Path) -> Path:
     return pth
 
 
-def build(source: Path, install: Path, work: Path, quiet: bool) -> float:
+def build(source: Path, install: Path, work: Path, quiet: bool, pth: bool = True) -> float:
     """``colcon build`` of ``source`` into ``install``; returns the seconds it took."""
     prefix = Path(sys.prefix)
     check_pieces(prefix)
@@ -166,9 +167,13 @@ def build(source: Path, install: Path, work: Path, quiet: bool) -> float:
     if result.returncode != 0:
         raise BuildError(f'colcon build failed (rc {result.returncode}); its log is in '
                          f'{work / "log" / "latest_build"}')
-    pth = write_workspace_pth(prefix, install)
     seconds = time.monotonic() - start
-    print(f'build_hlwnet_msgs: built in {seconds:.0f} s; {pth.name} makes this venv see it '
+    if not pth:
+        print(f'build_hlwnet_msgs: built in {seconds:.0f} s; use it with '
+              f'HLWNET_MSGS_PREFIX={install / PACKAGE} (or source {install / "setup.bash"})')
+        return seconds
+    written = write_workspace_pth(prefix, install)
+    print(f'build_hlwnet_msgs: built in {seconds:.0f} s; {written.name} makes this venv see it '
           f'(other shells: source {install / "setup.bash"})')
     return seconds
 
@@ -183,13 +188,17 @@ def main(argv=None) -> int:
     parser.add_argument('--work', type=Path, default=REPO / '.colcon',
                         help="colcon's build and log folders (default: .colcon/)")
     parser.add_argument('--quiet', action='store_true', help="hide the compiler's output")
+    parser.add_argument('--no-pth', action='store_true',
+                        help="leave the venv's .pth alone (a second build beside the default "
+                        'one, selected per shell with HLWNET_MSGS_PREFIX)')
     args = parser.parse_args(argv)
     if not (Path(sys.prefix) / 'pyvenv.cfg').is_file():
         print('build_hlwnet_msgs: run this with the interpreter of the venv that has the '
               'ROS 2 wheels (.venv/bin/python)', file=sys.stderr)
         return 2
     try:
-        build(args.source.resolve(), args.install.resolve(), args.work.resolve(), args.quiet)
+        build(args.source.resolve(), args.install.resolve(), args.work.resolve(), args.quiet,
+              not args.no_pth)
     except BuildError as exc:
         print(f'build_hlwnet_msgs: {exc}', file=sys.stderr)
         return 1
