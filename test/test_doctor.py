@@ -170,25 +170,28 @@ def test_ros_discovery_vocabulary_maps_onto_cyclone():
 
 
 def test_rclpy_discovery_stays_on_this_host(tmp_path):
-    """LOCALHOST by default; above 32 participants the generated loopback profile."""
+    """LOCALHOST for a plain process; a graph's processes get the loopback profile, no SHM."""
     from hlwnet_ros.middleware import ros_env
     env = {}
-    assert ros_env.apply_discovery(env, participants=24) == 'localhost'
+    assert ros_env.apply_discovery(env) == 'localhost'
     assert env == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    env = {}
-    assert ros_env.apply_discovery(env, participants=120, profile_dir=tmp_path) == 'profile'
-    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT'
+    for participants in (6, 120):  # small graphs too: LOCALHOST would bring Fast DDS's SHM
+        env = {}
+        assert ros_env.apply_discovery(env, participants=participants,
+                                       profile_dir=tmp_path) == 'profile'
+        assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT'
     profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE']).read_text()
     assert '<address>127.0.0.1</address>' in profile and '<maxInitialPeersRange>150' in profile
-    assert '<useBuiltinTransports>false' in profile
+    assert '<useBuiltinTransports>false' in profile and 'SHM' not in profile
     # a node process started with it (participants unknown) keeps it
     child = dict(env)
     assert ros_env.apply_discovery(child) == 'profile' and child == env
-    # the profile written by one run is recognised as ours by the next: back to LOCALHOST
-    assert ros_env.apply_discovery(env, participants=10) == 'localhost'
-    assert 'FASTRTPS_DEFAULT_PROFILES_FILE' not in env
+    # the profile written by one run is recognised as ours by the next (rewritten, not 'user')
+    assert ros_env.apply_discovery(env, participants=10, profile_dir=tmp_path) == 'profile'
     asked = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}  # this host, room for 120
     assert ros_env.apply_discovery(asked, participants=120, profile_dir=tmp_path) == 'profile'
+    peers = {'ROS_STATIC_PEERS': '192.0.2.1'}  # ROS's meaning: this host plus those peers
+    assert ros_env.apply_discovery(peers, participants=10) == 'localhost'
     user = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
     assert ros_env.apply_discovery(user, participants=120) == 'user' and len(user) == 1
 

@@ -28,11 +28,17 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     """ue_2 gets SIGKILL at step 10: exit 3, ue_2 named, zero throughput after, a valid bag."""
     state = {}
     cfg = RunConfig(policy='sss-ttt', ues=6, duration_s=1.0, seed=4, scenario=SMALL)
-    opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=2.0,
-                      on_discovered=kill_at_step(state, 'ue_2', 10, signal.SIGKILL),
+    kill = kill_at_step(state, 'ue_2', 10, signal.SIGKILL)
+
+    def on_discovered(probe):
+        state['shm'] = {p.name: fast_dds_shm_maps(p.proc.pid) for p in state['procs']}
+        kill(probe)
+    opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=2.0, on_discovered=on_discovered,
                       adjust_processes=lambda procs: state.update(procs=procs))
     outcome = run_graph(cfg, opts, log=lambda t: None)
     assert state.get('ue_2'), 'the kill never happened'
+    # no node holds Fast DDS shared memory that a kill could leave locked or behind
+    assert {name: maps for name, maps in state['shm'].items() if maps} == {}
     assert outcome.exit_code == EXIT_DEGRADED, outcome.message
     summary = json.loads((tmp_path / 'summary.json').read_text())
     graph = summary['graph']
@@ -52,6 +58,12 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     assert lost_at < 90 and len(thr) == 100 and all(row[2] == 0.0 for row in thr[lost_at:])
     assert any(row[2] > 0.0 for row in thr[:10])
     assert open_with_rosbags(tmp_path) == summary['messages']
+
+
+def fast_dds_shm_maps(pid) -> list:
+    """The Fast DDS shared-memory files (``/dev/shm/fastrtps_*``) process ``pid`` maps."""
+    with open(f'/proc/{pid}/maps', encoding='utf-8') as fh:
+        return sorted({line.split()[-1] for line in fh if '/dev/shm/fastrtps' in line})
 
 
 def test_an_interrupted_recorder_leaves_a_finalised_bag(domain, tmp_path):

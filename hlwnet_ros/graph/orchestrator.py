@@ -91,7 +91,12 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
                                 **_foxglove_params(opts), **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
-        yaml.safe_dump({'/**': {'ros__parameters': shared}}, fh, sort_keys=False)
+        # room_sim waits for the graph as long as the orchestrator does (its own default,
+        # 120 s, would end a big graph that --discovery-timeout still allows)
+        yaml.safe_dump({'/**': {'ros__parameters': shared},
+                        f'/{topics.SIM_NODE}': {'ros__parameters': {
+                            'start_timeout_s': float(opts.discovery_timeout_s)}}},
+                       fh, sort_keys=False)
 
 
 def _foxglove_params(opts: RunOptions) -> dict:

@@ -12,12 +12,19 @@ A process that uses them needs, from its start:
   itself together with the bootstrapper's guard ``_ROS_WHEELS_BOOTSTRAP_COMPLETE``.
 - ``AMENT_PREFIX_PATH`` (the ament index: rosidl and rclpy look packages up there) and
   ``PYTHONPATH`` (hlwnet_msgs' Python package).
-- Discovery that stays on this host (:func:`apply_discovery`): ROS's own
-  ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` by default. Fast DDS's LOCALHOST holds only
-  32 participants (measured: exactly 32 of 68 matched), so above that a generated Fast DDS
-  profile takes over: UDPv4 on 127.0.0.1 only with room for 150 participant ports,
-  shared memory, 127.0.0.1 as the initial peer, no multicast (ROS2_INTEROP.md section 0).
-  A node process keeps the profile the orchestrator chose (it cannot count the graph).
+- Discovery that stays on this host (:func:`apply_discovery`). A plain process (a user's
+  node, ``doctor``) gets ROS's own ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. A graph's
+  processes get a generated Fast DDS profile of the same scope: UDPv4 on 127.0.0.1 only
+  with room for 150 participant ports, 127.0.0.1 as the initial peer, no multicast
+  (ROS2_INTEROP.md section 0), and **no shared-memory transport**. LOCALHOST holds only 32
+  participants (measured: exactly 32 of 68 matched), and it brings Fast DDS's SHM
+  transport, which a graph cannot afford: a node killed while it held an SHM port's
+  interprocess mutex left the orchestrator blocked for good in
+  ``SharedMemManager::Port::regenerate_port`` (seen at the end of a 50-UE run, 2026-12-21),
+  and every killed node leaves ``/dev/shm/fastrtps_*`` files. Over UDP loopback a 6-UE
+  lockstep graph ran 23.7 and 20.7 steps/s against 20.7 and 24.9 with LOCALHOST (two
+  interleaved pairs, same busy host): no cost measured. A node process keeps the
+  profile the orchestrator chose (it cannot count the graph).
 """
 
 import glob
@@ -46,8 +53,9 @@ PROFILE_PARTICIPANTS = 150
 REPO = Path(__file__).resolve().parents[2]
 
 LOOPBACK_PROFILE = f'''<?xml version="1.0" encoding="UTF-8"?>
-<!-- Written by hlwnet_ros (middleware/ros_env.py): Fast DDS discovery on 127.0.0.1 only, for
-     more participants than ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST holds (32). -->
+<!-- Written by hlwnet_ros (middleware/ros_env.py): Fast DDS discovery on 127.0.0.1 only,
+     with room for more participants than ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST holds (32),
+     and no shared-memory transport (a killed peer can leave its port locked). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
@@ -56,16 +64,11 @@ LOOPBACK_PROFILE = f'''<?xml version="1.0" encoding="UTF-8"?>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       <maxInitialPeersRange>{PROFILE_PARTICIPANTS}</maxInitialPeersRange>
     </transport_descriptor>
-    <transport_descriptor>
-      <transport_id>hlwnet_shm</transport_id>
-      <type>SHM</type>
-    </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="hlwnet_loopback" is_default_profile="true">
     <rtps>
       <userTransports>
         <transport_id>hlwnet_udp_loopback</transport_id>
-        <transport_id>hlwnet_shm</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
       <builtin>
@@ -154,10 +157,12 @@ def apply_discovery(env, participants=None, profile_dir=None) -> str:
 
     ROS's own variables decide: a wider ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (``SUBNET``,
     ``SYSTEM_DEFAULT``, ``OFF``) or a Fast DDS profile the user set is left alone
-    (``'user'``); unset or ``LOCALHOST``, the range is ``LOCALHOST`` (``'localhost'``), or,
-    for more than :data:`LOCALHOST_PARTICIPANTS` participants, the generated loopback
-    profile with the range ``SYSTEM_DEFAULT`` so the profile governs (``'profile'``: the
-    same scope, this host, with room for the graph).
+    (``'user'``); unset or ``LOCALHOST``, a plain process (``participants`` ``None``) gets
+    ``LOCALHOST`` (``'localhost'``) and a graph's processes the generated loopback profile
+    with the range ``SYSTEM_DEFAULT`` so the profile governs (``'profile'``: the same
+    scope, this host, with room for the graph and without shared memory; see the module
+    docstring). ``ROS_STATIC_PEERS`` keeps ``LOCALHOST`` (ROS's meaning: this host plus
+    those peers).
     """
     if env.get(PROFILE_ENV) and not _is_ours(env[PROFILE_ENV]):
         return 'user'
@@ -168,8 +173,7 @@ def apply_discovery(env, participants=None, profile_dir=None) -> str:
         return 'user'
     if ours and participants is None:  # a node process: keep what the orchestrator chose
         return 'profile'
-    if participants is not None and participants > LOCALHOST_PARTICIPANTS \
-            and not env.get(PEERS_ENV):
+    if participants is not None and not env.get(PEERS_ENV):
         env[PROFILE_ENV] = str(write_loopback_profile(profile_dir))
         env[RANGE_ENV] = 'SYSTEM_DEFAULT'
         return 'profile'
@@ -206,8 +210,10 @@ def describe(environ=None) -> str:
     mode = apply_discovery(env)
     text = {'user': 'as the user set it',
             'localhost': 'this host only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, the '
-                         'default; up to 32 participants, above that a loopback profile)',
-            'profile': 'this host only (hlwnet loopback profile)'}[mode]
+                         'default for a plain process; a graph run uses the hlwnet loopback '
+                         'profile: UDP on 127.0.0.1, no shared memory)',
+            'profile': 'this host only (hlwnet loopback profile: UDP on 127.0.0.1, no '
+                       'shared memory)'}[mode]
     detail = ', '.join(f'{k}={env[k]}' for k in (RANGE_ENV, PEERS_ENV, PROFILE_ENV)
                        if env.get(k))
     return f'{text}: {detail}' if detail else text
