@@ -48,6 +48,8 @@ TARGET_AGENT_RSS_MB = 80.0
 TARGET_LATE_FRACTION = 0.01
 TARGET_E2E_P50_MS, TARGET_E2E_P99_MS = 2.0, 10.0
 MARKER_PAIRS = 3
+LARGE_DISCOVERY_S, LARGE_RUN_S = 900.0, 3600.0
+"""Discovery and run limits of the full-size lockstep rows (s)."""
 TARGET_MARKER_SHARE = 0.05
 
 
@@ -165,7 +167,12 @@ def lockstep_row(quick: bool = False, compose: bool = False, size=None,
     another network, such as :data:`PAPER_RANGE`.
     """
     size = size or (QUICK if quick else FULL)
-    cfg, outcome, msnn = _graph_run(size, compare=size is PAPER_RANGE, compose=compose)
+    # on rclpy the 50-UE graph took 88 s to discover and 373 s to run, the 100-UE one more:
+    # the row measures them rather than ending at the CLI's defaults (120 s, 620 s)
+    waits = {} if size is QUICK else {'discovery_timeout_s': LARGE_DISCOVERY_S,
+                                      'run_timeout_s': LARGE_RUN_S}
+    cfg, outcome, msnn = _graph_run(size, compare=size is PAPER_RANGE, compose=compose,
+                                    **waits)
     row = _common(name + ('-compose' if compose else ''), cfg, outcome, msnn)
     if size is PAPER_RANGE:
         row['engine_differences'] = (outcome.summary or {}).get('engine_differences')
