@@ -72,6 +72,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.summary = None
         self._last_step_at = None
         self._last_message_at = time.monotonic()
+        self._last_throughput_at = None
+        """When the newest served step arrived: heartbeats keep ``_last_message_at`` fresh in
+        realtime, so a simulator gone quiet is noticed by this one."""
         self._metrics_type = self.msg_type(topics.TYPES[topics.METRICS])
         self.metrics_pub = self.create_publisher(self._metrics_type, topics.METRICS,
                                                  topics.QOS[topics.METRICS])
@@ -157,6 +160,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.live.count_seq(topics.THROUGHPUT, 'room_sim', msg.seq)
         self.live.on_throughput(msg)
         n = int(msg.step)
+        self._last_throughput_at = time.monotonic()
         if n == self.cfg.n_steps - 1:
             self._last_step_at = time.monotonic()
         if self.publish_every > 0 and (n + 1) % self.publish_every == 0:
@@ -225,6 +229,14 @@ class MetricsRecorder(GraphNodeMixin, Node):
             self._finish(False, missing, lost)
         elif idle > 2 * self.params.step_timeout_s + self.finish_timeout_s:
             self.get_logger().error(f'nothing received for {idle:.0f} s; writing what arrived')
+            self._finish(False, missing, lost)
+        elif self._last_throughput_at is not None and time.monotonic() - \
+                self._last_throughput_at > 2 * self.params.step_timeout_s + self.finish_timeout_s:
+            # the last step's throughput never came (lost, or room_sim gone) while realtime
+            # heartbeats go on: stop waiting for it
+            quiet_s = time.monotonic() - self._last_throughput_at
+            self.get_logger().error(f'no served step for {quiet_s:.0f} s (missing: '
+                                    f'{"; ".join(missing[:3])}); writing what arrived')
             self._finish(False, missing, lost)
 
     def _frames_missing(self) -> list:
