@@ -194,6 +194,17 @@ def test_rclpy_discovery_stays_on_this_host(tmp_path):
     assert ros_env.apply_discovery(peers, participants=10) == 'localhost'
     user = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
     assert ros_env.apply_discovery(user, participants=120) == 'user' and len(user) == 1
+    # a deleted run folder's profile (a process that ran an earlier graph): written anew
+    old = tmp_path / 'old' / 'dds' / ros_env.PROFILE_NAME
+    gone = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(old),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT'}
+    assert ros_env.apply_discovery(gone, participants=10, profile_dir=tmp_path / 'new') == \
+        'profile'
+    assert Path(gone['FASTRTPS_DEFAULT_PROFILES_FILE']).is_file()
+    # a user's profile that does not exist: Fast DDS would fall back to multicast, refused
+    missing = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(tmp_path / 'mine.xml')}
+    with pytest.raises(ConfigError, match='mine.xml: no such file'):
+        ros_env.apply_discovery(missing, participants=10)
 
 
 def test_rclpy_process_environment_skips_the_bootstrap_reexec():

@@ -171,6 +171,8 @@ def lockstep_row(quick: bool = False, compose: bool = False, size=None,
     # the row measures them rather than ending at the CLI's defaults (120 s, 620 s)
     waits = {} if size is QUICK else {'discovery_timeout_s': LARGE_DISCOVERY_S,
                                       'run_timeout_s': LARGE_RUN_S}
+    if size is PAPER_RANGE:  # 119 processes and the probe: one domain id's 120 participants
+        waits['markers'] = False
     cfg, outcome, msnn = _graph_run(size, compare=size is PAPER_RANGE, compose=compose,
                                     **waits)
     row = _common(name + ('-compose' if compose else ''), cfg, outcome, msnn)

@@ -222,10 +222,16 @@ def _ros_environment(procs, out: Path) -> None:
     # Fast DDS reads its profile once per process: a process that already ran rclpy with
     # other settings (an earlier, smaller graph) keeps them for its probe, one more
     # loopback participant that the nodes' discovery reaches either way
-    if first is None or first == (env.get(ros_env.RANGE_ENV), env.get(ros_env.PROFILE_ENV)):
+    probe_env = dict(env)
+    if env.get(ros_env.PROFILE_ENV) and ros_env.is_ours(env[ros_env.PROFILE_ENV]):
+        # the same profile in a per-user file: this process's environment outlives the run
+        # folder (a temporary one is deleted), and a later run must not find a dead path
+        probe_env[ros_env.PROFILE_ENV] = str(ros_env.write_loopback_profile())
+    if first is None or first == (probe_env.get(ros_env.RANGE_ENV),
+                                  probe_env.get(ros_env.PROFILE_ENV)):
         for key in (ros_env.RANGE_ENV, ros_env.PROFILE_ENV):
-            if key in env:
-                os.environ[key] = env[key]
+            if key in probe_env:
+                os.environ[key] = probe_env[key]
     for p in procs:
         p.env.update(env)
         p.env.update(SINGLE_THREAD_ENV)

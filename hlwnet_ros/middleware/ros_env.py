@@ -51,6 +51,8 @@ so index 120 would take the next domain's discovery port."""
 PROFILE_PARTICIPANTS = 150
 """``maxInitialPeersRange`` of the generated profile: participant ports probed on 127.0.0.1."""
 REPO = Path(__file__).resolve().parents[2]
+PROFILE_NAME = 'fastdds_loopback.xml'
+"""File name of the generated profile (in a run's ``dds/`` or a per-user temp folder)."""
 
 LOOPBACK_PROFILE = f'''<?xml version="1.0" encoding="UTF-8"?>
 <!-- Written by hlwnet_ros (middleware/ros_env.py): Fast DDS discovery on 127.0.0.1 only,
@@ -164,7 +166,14 @@ def apply_discovery(env, participants=None, profile_dir=None) -> str:
     docstring). ``ROS_STATIC_PEERS`` keeps ``LOCALHOST`` (ROS's meaning: this host plus
     those peers).
     """
-    if env.get(PROFILE_ENV) and not _is_ours(env[PROFILE_ENV]):
+    if env.get(PROFILE_ENV) and not is_ours(env[PROFILE_ENV]):
+        if not Path(env[PROFILE_ENV]).is_file():
+            # Fast DDS would log an XML error and fall back to its defaults: multicast
+            # discovery on every interface, with the range SYSTEM_DEFAULT
+            from hlwnet_ros.errors import ConfigError
+            raise ConfigError(f'{PROFILE_ENV}={env[PROFILE_ENV]}: no such file (Fast DDS '
+                              'would fall back to multicast discovery on every interface); '
+                              'point it at a profile or unset it')
         return 'user'
     user_range = env.get(RANGE_ENV, '').strip().upper()
     ours = user_range == 'SYSTEM_DEFAULT' and bool(env.get(PROFILE_ENV))
@@ -182,11 +191,13 @@ def apply_discovery(env, participants=None, profile_dir=None) -> str:
     return 'localhost'
 
 
-def _is_ours(path) -> bool:
+def is_ours(path) -> bool:
+    """Whether ``path`` is (or was: a deleted run folder's) a profile this module wrote."""
+    path = Path(path)
     try:
-        return 'Written by hlwnet_ros' in Path(path).read_text()[:200]
+        return 'Written by hlwnet_ros' in path.read_text()[:200]
     except OSError:
-        return False
+        return path.name == PROFILE_NAME
 
 
 def write_loopback_profile(directory=None) -> Path:
@@ -196,7 +207,7 @@ def write_loopback_profile(directory=None) -> Path:
         directory = Path(tempfile.gettempdir()) / f'hlwnet_ros-{os.getuid()}'
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / 'fastdds_loopback.xml'
+    path = directory / PROFILE_NAME
     if not path.is_file() or path.read_text() != LOOPBACK_PROFILE:
         tmp = path.with_suffix(f'.tmp{os.getpid()}')
         tmp.write_text(LOOPBACK_PROFILE)
