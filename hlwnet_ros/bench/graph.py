@@ -33,8 +33,12 @@ import tempfile
 from pathlib import Path
 
 FULL = {'ues': 50, 'duration_s': 10.0}
-PAPER_RANGE = {'ues': 100, 'duration_s': 10.0}
-"""The paper's largest network as a lockstep graph: 119 processes (the full run only)."""
+PAPER_RANGE = {'ues': 100, 'duration_s': 2.0}
+"""The paper's largest network as a lockstep graph: 119 processes (the full run only). 2 s
+(200 steps), not 10: on rclpy the 50-UE graph already takes ~0.34 s a step on 2 cores."""
+PAPER_RANGE_STEP_TIMEOUT_S = 120.0
+"""Its step timeout: step 0 (100 initial associations, each a first service call whose
+client endpoints 118 other participants discover) outlasted the default 30 s on Cyclone."""
 QUICK = {'ues': 6, 'duration_s': 1.0}
 #: Realtime rows: (name, compose, full size, quick size).
 REALTIME = (('graph-realtime', False, {'ues': 20, 'duration_s': 30.0},
@@ -172,7 +176,7 @@ def lockstep_row(quick: bool = False, compose: bool = False, size=None,
     waits = {} if size is QUICK else {'discovery_timeout_s': LARGE_DISCOVERY_S,
                                       'run_timeout_s': LARGE_RUN_S}
     if size is PAPER_RANGE:  # 119 processes and the probe: one domain id's 120 participants
-        waits['markers'] = False
+        waits.update(markers=False, step_timeout_s=PAPER_RANGE_STEP_TIMEOUT_S)
     cfg, outcome, msnn = _graph_run(size, compare=size is PAPER_RANGE, compose=compose,
                                     **waits)
     row = _common(name + ('-compose' if compose else ''), cfg, outcome, msnn)
