@@ -91,12 +91,11 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
                                 **_foxglove_params(opts), **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
-        # room_sim waits for the graph as long as the orchestrator does (its own default,
-        # 120 s, would end a big graph that --discovery-timeout still allows)
-        yaml.safe_dump({'/**': {'ros__parameters': shared},
-                        f'/{topics.SIM_NODE}': {'ros__parameters': {
-                            'start_timeout_s': float(opts.discovery_timeout_s)}}},
-                       fh, sort_keys=False)
+        # room_sim and the recorder wait for the graph as long as the orchestrator does
+        # (their own default, 120 s, would end a big graph --discovery-timeout allows)
+        wait = {'ros__parameters': {'start_timeout_s': float(opts.discovery_timeout_s)}}
+        yaml.safe_dump({'/**': {'ros__parameters': shared}, f'/{topics.SIM_NODE}': wait,
+                        f'/{topics.RECORDER_NODE}': wait}, fh, sort_keys=False)
 
 
 def _foxglove_params(opts: RunOptions) -> dict:

@@ -62,6 +62,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.finish_timeout_s = self.declare_parameter(
             'finish_timeout_s', 10.0, 'seconds to wait for late reports after the last '
             'step').value
+        self.start_timeout_s = self.declare_parameter(
+            'start_timeout_s', 120.0, 'seconds to wait for the first served step (the graph '
+            'coming up)').value
         if params.realtime:  # background work: the signalling path runs first
             from hlwnet_ros.nodes.priority import RECORDER_NICE, set_nice
             set_nice(RECORDER_NICE)
@@ -73,6 +76,7 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self._last_step_at = None
         self._last_message_at = time.monotonic()
         self._last_throughput_at = None
+        self._created_at = time.monotonic()
         """When the newest served step arrived: heartbeats keep ``_last_message_at`` fresh in
         realtime, so a simulator gone quiet is noticed by this one."""
         self._metrics_type = self.msg_type(topics.TYPES[topics.METRICS])
@@ -227,11 +231,18 @@ class MetricsRecorder(GraphNodeMixin, Node):
         elif self._last_step_at is not None and \
                 time.monotonic() - self._last_step_at > self.finish_timeout_s:
             self._finish(False, missing, lost)
+        elif self._last_throughput_at is None:
+            # before step 0 the graph is still coming up (a composed 50-UE rclpy graph took
+            # more than the 70 s below): as long as room_sim waits for it
+            if time.monotonic() - self._created_at > self.start_timeout_s:
+                self.get_logger().error(f'no served step within {self.start_timeout_s:g} s; '
+                                        'writing what arrived')
+                self._finish(False, missing, lost)
         elif idle > 2 * self.params.step_timeout_s + self.finish_timeout_s:
             self.get_logger().error(f'nothing received for {idle:.0f} s; writing what arrived')
             self._finish(False, missing, lost)
-        elif self._last_throughput_at is not None and time.monotonic() - \
-                self._last_throughput_at > 2 * self.params.step_timeout_s + self.finish_timeout_s:
+        elif time.monotonic() - self._last_throughput_at > \
+                2 * self.params.step_timeout_s + self.finish_timeout_s:
             # the last step's throughput never came (lost, or room_sim gone) while realtime
             # heartbeats go on: stop waiting for it
             quiet_s = time.monotonic() - self._last_throughput_at
