@@ -93,9 +93,12 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
         # room_sim and the recorder wait for the graph as long as the orchestrator does
         # (their own default, 120 s, would end a big graph --discovery-timeout allows)
-        wait = {'ros__parameters': {'start_timeout_s': float(opts.discovery_timeout_s)}}
-        yaml.safe_dump({'/**': {'ros__parameters': shared}, f'/{topics.SIM_NODE}': wait,
-                        f'/{topics.RECORDER_NODE}': wait}, fh, sort_keys=False)
+
+        def wait():  # a new mapping each time: PyYAML writes a shared one as an alias,
+            # which rcl's params-file parser refuses ("Will not support aliasing")
+            return {'ros__parameters': {'start_timeout_s': float(opts.discovery_timeout_s)}}
+        yaml.safe_dump({'/**': {'ros__parameters': shared}, f'/{topics.SIM_NODE}': wait(),
+                        f'/{topics.RECORDER_NODE}': wait()}, fh, sort_keys=False)
 
 
 def _foxglove_params(opts: RunOptions) -> dict:
