@@ -109,16 +109,16 @@ def test_sim_time_follows_clock_and_drives_timers(mw):
     time_type = mw.get_message_type('builtin_interfaces/msg/Time')
     sim = mw.Node('room_sim', argv=[])
     agent = mw.Node('ue_agent', argv=['--ros-args', '-p', 'use_sim_time:=true'])
-    assert agent.get_clock().now() == 0
+    assert agent.get_clock().now().nanoseconds == 0
     ticks = []
-    agent.create_timer(0.1, lambda: ticks.append(agent.get_clock().now()))
+    agent.create_timer(0.1, lambda: ticks.append(agent.get_clock().now().nanoseconds))
     pub = sim.create_publisher(clock_type, '/clock', qos.BEST_EFFORT_CLOCK)
     assert agent.wait_for(lambda: pub.get_subscription_count() >= 1, 5.0)
     for step in range(1, 101):  # 1 s of sim time in 10 ms steps
         ns = step * 10_000_000
         pub.publish(clock_type(clock=time_type(sec=ns // 10**9, nanosec=ns % 10**9)))
-        agent.wait_for(lambda n=ns: agent.get_clock().now() >= n, 1.0, poll_sec=0.005)
-    assert agent.get_clock().now() == 1_000_000_000
+        agent.wait_for(lambda n=ns: agent.get_clock().now().nanoseconds >= n, 1.0, poll_sec=0.005)
+    assert agent.get_clock().now().nanoseconds == 1_000_000_000
     agent.wait_for(lambda: len(ticks) >= 10, 1.0)
     assert 9 <= len(ticks) <= 10  # best effort may lose a /clock sample, never add one
     assert ticks == sorted(ticks) and ticks[0] >= 100_000_000
@@ -279,7 +279,7 @@ def test_sim_time_without_timers_is_current_in_callbacks(mw):
     agent = mw.Node('ap_1', argv=['--ros-args', '-p', 'use_sim_time:=true'])
     seen = []
     agent.create_subscription(step_type, '/hlwnet/ues_done',
-                              lambda m: seen.append((m.step, agent.get_clock().now())),
+                              lambda m: seen.append((m.step, agent.get_clock().now().nanoseconds)),
                               qos.RELIABLE_KEEP_ALL)
     clock = sim.create_publisher(clock_type, '/clock', qos.BEST_EFFORT_CLOCK)
     done = sim.create_publisher(step_type, '/hlwnet/ues_done', qos.RELIABLE_KEEP_ALL)
@@ -293,4 +293,4 @@ def test_sim_time_without_timers_is_current_in_callbacks(mw):
         assert agent.wait_for(lambda s=step: len(seen) == s, 5.0)
     assert seen == [(s, s * 10_000_000) for s in range(1, 6)]
     clock.publish(clock_type(clock=time_type(sec=1, nanosec=0)))
-    assert agent.wait_for(lambda: agent.get_clock().now() == 1_000_000_000, 2.0)
+    assert agent.wait_for(lambda: agent.get_clock().now().nanoseconds == 1_000_000_000, 2.0)

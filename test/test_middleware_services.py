@@ -6,6 +6,8 @@ import textwrap
 
 import pytest
 
+from hlwnet_ros.middleware.clock import wall_msg
+
 ADMIT = 'hlwnet_msgs/srv/AdmitHandover'
 INTERVAL = 'hlwnet_msgs/srv/GetUpdateInterval'
 
@@ -18,13 +20,13 @@ def admit_server(node, srv, full_after=None):
         response.handover_id = request.handover_id
         response.ue_id = request.ue_id
         response.ap_id = 3
-        response.ap_received = node.get_clock().wall_msg()
+        response.ap_received = wall_msg(node)
         if full_after is not None and len(attached) >= full_after:
             response.accepted, response.reason = False, srv.Response.REASON_FULL
         else:
             attached.append(request.ue_id)
             response.accepted = True
-            response.ap_committed = node.get_clock().wall_msg()
+            response.ap_committed = wall_msg(node)
         response.n_attached = len(attached)
         return response
     return node.create_service(srv, '/ap_3/admit_handover', admit)
@@ -150,6 +152,7 @@ def test_wait_for_service_times_out_without_a_server(mw):
 SERVER = textwrap.dedent('''\
     import sys
     from hlwnet_ros.middleware import Node, get_service_type, run_node
+    from hlwnet_ros.middleware.clock import wall_msg
     srv = get_service_type('hlwnet_msgs/srv/ReleaseHandover')
 
     class Ap(Node):
@@ -161,7 +164,7 @@ SERVER = textwrap.dedent('''\
             response.handover_id = request.handover_id
             response.ue_id = request.ue_id
             response.released = request.ap_id == 5
-            response.old_ap_released = self.get_clock().wall_msg()
+            response.old_ap_released = wall_msg(self)
             return response
 
     sys.exit(run_node(Ap, name='ap_5'))
@@ -177,7 +180,7 @@ def test_service_in_a_second_process(mw, repo_root):
         node = mw.Node('ue_1', argv=[])
         client = node.create_client(srv, '/ap_5/release')
         assert client.wait_for_service(20.0), 'server process not discovered'
-        stamp = node.get_clock().wall_msg()
+        stamp = wall_msg(node)
         future = client.call_async(srv.Request(handover_id=42, ue_id=1, ap_id=5, new_ap=2,
                                                release_sent=stamp))
         assert mw.spin_until_future_complete(node, future, 10.0)

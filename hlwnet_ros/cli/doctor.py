@@ -112,6 +112,7 @@ def _round_trip(timeout):
 
 
 def _ping(node, mw, ping_topic, pong_topic, timeout, child):
+    from hlwnet_ros.middleware.clock import wall_msg
     ping_type = mw.get_message_type('hlwnet_msgs/msg/Ping')
     echoes = []
     pub = node.create_publisher(ping_type, ping_topic, mw.RELIABLE_KEEP_ALL)
@@ -122,7 +123,7 @@ def _ping(node, mw, ping_topic, pong_topic, timeout, child):
     sent = {}
 
     def send():
-        msg = ping_type(origin=node.get_name(), sent=node.get_clock().wall_msg())
+        msg = ping_type(origin=node.get_name(), sent=wall_msg(node))
         pub.publish(msg)
         sent[msg.seq] = time.perf_counter()
 

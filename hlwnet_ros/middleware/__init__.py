@@ -1,4 +1,4 @@
-"""Middleware for the node graph: a small rclpy-like API over rclpy or Cyclone DDS.
+"""Middleware for the node graph: the one import point of ``Node`` on either backend.
 
 ::
 
@@ -11,6 +11,15 @@
             super().__init__('talker', argv=argv)
             self.pub = self.create_publisher(Ping, '/chatter', RELIABLE(10))
             self.create_timer(0.1, lambda: self.pub.publish(Ping(origin=self.get_name())))
+
+On rclpy (the default) ``Node`` is a plain ``rclpy.node.Node`` subclass; on Cyclone DDS it
+implements the subset of rclpy's API the nodes use, under rclpy's names and meaning
+(``ParameterDescriptor``, ``IntegerRange`` and ``FloatingPointRange`` are
+rcl_interfaces' classes there and same-field stand-ins here). The project's extras are
+small helpers both backends share: :mod:`.seq` (``seq`` numbering), :mod:`.callback_guards`
+(``validate`` hooks, exception-safe callbacks), :mod:`.param_checks` (validators whose
+bounds become descriptor ranges) and :mod:`.clock` (``now_ns``, ``wall_msg``,
+``uses_sim_time``).
 
 The backend (:mod:`.backend`: ``HLWNET_MIDDLEWARE=rclpy`` or ``cyclonedds``; ``auto``
 takes rclpy where it is importable) is looked up when ``Node``, ``spin`` & co. are, so
@@ -25,7 +34,8 @@ from hlwnet_ros.middleware.qos import (BEST_EFFORT, BEST_EFFORT_CLOCK, RELIABLE,
                                        QoS)
 
 _BACKEND_NAMES = ('Node', 'spin', 'spin_once', 'spin_until_future_complete', 'shutdown',
-                  'init', 'ok', 'get_message_type', 'get_service_type')
+                  'init', 'ok', 'get_message_type', 'get_service_type', 'ParameterDescriptor',
+                  'IntegerRange', 'FloatingPointRange')
 
 __all__ = ['BEST_EFFORT', 'BEST_EFFORT_CLOCK', 'Future', 'QoS', 'RELIABLE',
            'RELIABLE_KEEP_ALL', 'SERVICES', 'TRANSIENT_LOCAL_TOPOLOGY', 'backend_name',

@@ -12,7 +12,9 @@ import sys
 import time
 
 from hlwnet_ros.middleware import RELIABLE_KEEP_ALL, Node, get_message_type, run_node
+from hlwnet_ros.middleware.clock import wall_msg
 from hlwnet_ros.middleware.names import resolve
+from hlwnet_ros.middleware.param_checks import in_range, positive
 
 
 def _topic(value):
@@ -20,12 +22,8 @@ def _topic(value):
     return None
 
 
-def _non_negative(value):
-    return None if value >= 0 else 'must be >= 0'
-
-
-def _positive(value):
-    return None if value > 0 else 'must be > 0'
+_non_negative = in_range(0, 2 ** 62, text='must be >= 0')
+_positive = positive
 
 
 class EchoNode(Node):
@@ -46,12 +44,11 @@ class EchoNode(Node):
         self.pub = self.create_publisher(self.ping_type, pong_topic, RELIABLE_KEEP_ALL)
         self.create_subscription(self.ping_type, ping_topic, self.on_ping, RELIABLE_KEEP_ALL)
         self.create_timer(lifetime, self.on_lifetime_over)
-        self._wall_stamp = self.get_clock().wall_msg
         self.get_logger().info(f'echoing {ping_topic} -> {pong_topic}')
 
     def on_ping(self, ping):
         """Send ``ping`` back, stamped with the echo time."""
-        echo = self.ping_type(sent=ping.sent, echoed=self._wall_stamp(), echo_of=ping.seq,
+        echo = self.ping_type(sent=ping.sent, echoed=wall_msg(self), echo_of=ping.seq,
                               origin=self.get_name(), payload=ping.payload)
         self.pub.publish(echo)
         self.echoes += 1

@@ -164,9 +164,41 @@ class GraphCache:
                 continue
             # one shared endpoint (a process's /clock reader) may serve several nodes
             for name, namespace in self._owner.get(gid) or unknown:
-                out.append({'node_name': name, 'node_namespace': namespace,
-                            'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos)})
+                out.append(TopicEndpointInfo(node_name=name, node_namespace=namespace,
+                                             topic_type=_ros_type(dds_type),
+                                             qos=ros_qos(endpoint_qos)))
         return out
+
+
+class TopicEndpointInfo(dict):
+    """One endpoint, read as rclpy's ``TopicEndpointInfo`` or as a dict.
+
+    Attributes under rclpy's names: ``node_name``, ``node_namespace``, ``topic_type``,
+    ``qos_profile`` (here a :class:`~hlwnet_ros.middleware.qos.QoS`, or ``None``); the same
+    values under the keys ``node_name``, ``node_namespace``, ``topic_type`` and ``qos``.
+    """
+
+    __slots__ = ()
+
+    @property
+    def node_name(self) -> str:
+        """The owning node's name."""
+        return self['node_name']
+
+    @property
+    def node_namespace(self) -> str:
+        """The owning node's namespace."""
+        return self['node_namespace']
+
+    @property
+    def topic_type(self) -> str:
+        """The ROS type name."""
+        return self['topic_type']
+
+    @property
+    def qos_profile(self):
+        """The endpoint's QoS."""
+        return self['qos']
 
 
 def ros_qos(dds_qos) -> QoS:

@@ -10,6 +10,9 @@ from dataclasses import dataclass
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import params as P
+from hlwnet_ros.middleware.param_checks import (PARAMETER_TYPES, FloatingPointRange,
+                                                IntegerRange, ParameterDescriptor,
+                                                descriptor_fields, make_descriptor)
 
 
 @dataclass
@@ -23,6 +26,8 @@ class Parameter:
     description: str = ''
     source: str = 'default'
     """Where ``value`` came from (for messages)."""
+    descriptor: object = None
+    """Its :class:`~.param_checks.ParameterDescriptor` (rclpy's fields)."""
 
 
 def validate_value(validator, value):
@@ -75,7 +80,8 @@ class ParameterStore:
                 for name, value in values.items():
                     self._overrides[name] = (value, f'--params-file {path} ({key})')
 
-    def declare(self, name, default, description='', validator=None) -> Parameter:
+    def declare(self, name, default, description='', validator=None, descriptor=None,
+                ignore_override=False, read_only=False) -> Parameter:
         """Declare ``name`` with ``default`` (which fixes its type); apply any override.
 
         Args:
@@ -86,6 +92,11 @@ class ParameterStore:
             validator: ``callable(value)`` returning ``None``/``True`` when the value is fine,
                 ``False`` or a reason string when it is not (it may also raise ``ValueError``
                 or ``ConfigError``).
+            descriptor: a ``ParameterDescriptor`` (rclpy's meaning: its description and
+                ranges; ``read_only`` refuses :meth:`set`); built from ``description`` and
+                ``validator`` when ``None`` (:func:`~.param_checks.descriptor_fields`).
+            ignore_override: rclpy's: take ``default`` whatever the command line says.
+            read_only: for a built descriptor: refuse :meth:`set`.
 
         Raises:
             ConfigError: the override has the wrong type, or the validator rejects the value.
@@ -98,10 +109,22 @@ class ParameterStore:
             raise TypeError(f'parameter {name!r}: a default value is required (it sets the type)')
         kind = P.type_name(default)
         value, source = default, 'default'
-        if name in self._overrides:
+        if name in self._overrides and not ignore_override:
             value, source = self._overrides[name]
-        param = Parameter(name, self._checked(name, kind, value, source, validator), kind,
-                          description, source)
+        if descriptor is None:
+            descriptor = make_descriptor(descriptor_fields(kind, description, validator,
+                                                           read_only),
+                                         ParameterDescriptor, IntegerRange, FloatingPointRange)
+        descriptor.name = name
+        if not descriptor.dynamic_typing:  # typed by the default, as rclpy does
+            descriptor.type = PARAMETER_TYPES[kind]
+        typed = self._checked(name, kind, value, source, validator)
+        reason = _out_of_range(descriptor, typed)
+        if reason is not None:
+            raise ConfigError(f'parameter {name!r} of node {self.fqn} = {typed!r} (from '
+                              f'{source}) is invalid: {reason}')
+        param = Parameter(name, typed, kind, descriptor.description or description, source,
+                          descriptor)
         self._declared[name] = (param, validator)
         return param
 
@@ -133,6 +156,8 @@ class ParameterStore:
         param, validator = self._declared.get(name, (None, None))
         if param is None:
             raise ConfigError(f'parameter {name!r} of node {self.fqn} is not declared')
+        if param.descriptor is not None and param.descriptor.read_only:
+            raise ConfigError(f'parameter {name!r} of node {self.fqn} is read-only')
         param.value = self._checked(name, param.type_name, value, 'set', validator)
         param.source = 'set'
         return param
@@ -144,3 +169,14 @@ class ParameterStore:
     def unused_overrides(self):
         """Names given with ``-p`` that no declaration used (likely typos)."""
         return sorted(self._direct - self._asked)
+
+
+def _out_of_range(descriptor, value):
+    """Why ``value`` is outside ``descriptor``'s range (closed, as rclpy checks), or ``None``."""
+    for span in list(getattr(descriptor, 'integer_range', None) or ()) + \
+            list(getattr(descriptor, 'floating_point_range', None) or ()):
+        lo, hi = sorted((span.from_value, span.to_value))
+        if isinstance(value, (int, float)) and not isinstance(value, bool) \
+                and not lo <= value <= hi:
+            return f'out of range [{lo}, {hi}]'
+    return None

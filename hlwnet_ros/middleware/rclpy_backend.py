@@ -1,32 +1,47 @@
-"""The rclpy backend: the middleware API as a thin layer over rclpy (ROS 2 Jazzy).
+"""The rclpy backend: ``Node`` is a plain ``rclpy.node.Node`` subclass (ROS 2 Jazzy).
 
 rclpy comes from the venv's Jazzy wheels (``make venv``) or a sourced ROS 2 install.
-Everything ROS does itself is left to rclpy (the rmw, ``--ros-args``, parameters
-services, ``/clock`` and ``use_sim_time``, logging, the graph). This layer only adds what the
-Cyclone backend promises too: the same parameter type checks and validators (a bad value
-is a :class:`~hlwnet_ros.errors.ConfigError`), ``validate`` hooks and exception-safe
-callbacks on subscriptions, services and timers, automatic ``seq`` numbers, the graph's
-service QoS, ``get_clock().now()`` in nanoseconds, and one single-threaded executor for
-every node of the process (``--compose``). Message types are the rosidl ones of
-hlwnet_msgs as colcon built it (``install/``).
+Everything ROS does itself is rclpy's own (the rmw, ``--ros-args``, parameters with their
+descriptors and services, ``/clock`` and ``use_sim_time``, logging to ``/rosout``, timers,
+the graph). This module adds only what the Cyclone backend promises too, as
+rclpy-compatible supersets: the project's ``declare_parameter(name, default,
+description, validator)`` form (a bad value is a :class:`~hlwnet_ros.errors.ConfigError`),
+type names and :mod:`.qos` profiles where rclpy takes classes and ``QoSProfile``s, the
+graph's service QoS by default, and the small helpers :mod:`.seq` (``seq`` numbering)
+and :mod:`.callback_guards` (``validate`` hooks, exception-safe callbacks) behind
+rclpy's own entity classes; plus one executor for every node of the process
+(``--compose``). Message types are the rosidl ones of hlwnet_msgs as colcon built it
+(``install/``).
 """
 
+import array
 import importlib
 import os
 import sys
 import time
-import traceback
 
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.client import Client as RclpyClient
+from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node as RclpyNode
+from rclpy.parameter import Parameter as RosParameter
+from rclpy.publisher import Publisher as RclpyPublisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.service import Service as RclpyService
 from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer as RclpyTimer
 
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.middleware import params as P
+from hlwnet_ros.middleware.callback_guards import (NO_REPLY, SubscriptionGuard, guard_service,
+                                                   guard_timer)
 from hlwnet_ros.middleware.graph_wait import GraphWaitMixin
-from hlwnet_ros.middleware.param_store import Parameter, validate_value
+from hlwnet_ros.middleware.param_checks import descriptor_fields, make_descriptor
+from hlwnet_ros.middleware.param_store import validate_value
 from hlwnet_ros.middleware.qos import SERVICES, as_qos
+from hlwnet_ros.middleware.seq import SeqCounter
 
 NAME = 'rclpy'
 _executor = None
@@ -38,11 +53,9 @@ _first_discovery = None
 EXECUTOR_ENV = 'HLWNET_RCLPY_EXECUTOR'
 EXECUTORS = ('single-threaded', 'events')
 DEFAULT_EXECUTOR = 'events'
-"""rclpy's executor for every node of a process (``HLWNET_RCLPY_EXECUTOR`` picks)."""
+"""As rclpy's executor for every node of a process (``HLWNET_RCLPY_EXECUTOR`` picks)."""
 _nodes = []
 """Every middleware node of this process (destroyed by :func:`shutdown`)."""
-_NO_REPLY = object()
-"""What a service callback that raised returns: the reply is not sent."""
 
 
 def _interface(name, kind):
@@ -75,7 +88,12 @@ def get_service_type(name):
 
 
 def to_profile(qos) -> QoSProfile:
-    """The rclpy ``QoSProfile`` of a middleware :class:`~hlwnet_ros.middleware.qos.QoS`."""
+    """The rclpy ``QoSProfile`` of a middleware :class:`~hlwnet_ros.middleware.qos.QoS`.
+
+    A ``QoSProfile`` passes through unchanged (rclpy's meaning).
+    """
+    if isinstance(qos, QoSProfile):
+        return qos
     qos = as_qos(qos)
     return QoSProfile(
         reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
@@ -85,241 +103,244 @@ def to_profile(qos) -> QoSProfile:
         depth=max(qos.depth, 1))
 
 
-def _report_raise(logger, what: str) -> None:
-    """Log the exception being handled, at most once a second.
+class Publisher(RclpyPublisher):
+    """As rclpy's ``Publisher``; :meth:`publish` fills ``seq`` (our extra, :mod:`..seq`)."""
 
-    A callback's exception is reported here instead of ending the executor's spin, which
-    is what rclpy does with it.
-    """
-    logger.error(f'{what} raised:\n{traceback.format_exc()}', throttle_duration_sec=1.0)
-
-
-def _has_seq(msg_type):
-    return 'seq' in msg_type.get_fields_and_field_types()
-
-
-class _Clock:
-    """``now()`` in ns over an rclpy clock (so node code is backend-independent)."""
-
-    def __init__(self, clock, time_type):
-        self._clock = clock
-        self._time_type = time_type
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._numbering = SeqCounter(self.msg_type)
 
     @property
-    def uses_sim_time(self):
-        return self._clock.ros_time_is_active
+    def seq(self) -> int:
+        """Sequence number of the last published message (our extra)."""
+        return self._numbering.seq
 
-    def now(self) -> int:
-        return self._clock.now().nanoseconds
+    def publish(self, msg) -> None:
+        """As rclpy's ``publish``; a message (not serialized bytes) gets the next ``seq``."""
+        if not isinstance(msg, (bytes, bytearray, memoryview)):
+            self._numbering.stamp(msg)
+        super().publish(msg)
 
-    def now_msg(self):
-        return self._clock.now().to_msg()
-
-    def wall_msg(self):
-        sec, nsec = divmod(time.time_ns(), 1_000_000_000)
-        return self._time_type(sec=sec, nanosec=nsec)
-
-
-class _Publisher:
-    def __init__(self, pub, msg_type):
-        self._pub, self.msg_type, self.seq = pub, msg_type, 0
-        self.topic_name = pub.topic_name
-        self._auto_seq = _has_seq(msg_type)
-
-    def publish(self, msg):
-        if self._auto_seq:
-            self.seq += 1
-            msg.seq = self.seq
-        self._pub.publish(msg)
-
-    def publish_raw(self, data):
-        self._pub.publish(bytes(data))
-
-    def get_subscription_count(self):
-        return self._pub.get_subscription_count()
+    def publish_raw(self, data) -> None:
+        """Send already serialized CDR ``data`` unchanged (our extra, e.g. from a bag)."""
+        super().publish(bytes(data))
 
 
-class _Client:
-    def __init__(self, client, srv_type):
-        self._client, self._seq = client, 0
-        self._auto_seq = _has_seq(srv_type.Request)
-        self.service_name = client.srv_name
+class Client(RclpyClient):
+    """As rclpy's ``Client``; :meth:`call_async` fills the request's ``seq`` (our extra)."""
 
     def call_async(self, request):
-        self._seq += 1
-        if self._auto_seq:
-            request.seq = self._seq
-        return self._client.call_async(request)
-
-    def wait_for_service(self, timeout_sec=None):
-        return self._client.wait_for_service(timeout_sec=timeout_sec)
-
-    def service_is_ready(self):
-        return self._client.service_is_ready()
-
-    def remove_pending_request(self, future):
-        self._client.remove_pending_request(future)
+        """As rclpy's ``call_async``, the request numbered first."""
+        self._numbering.stamp(request)
+        return super().call_async(request)
 
 
-class Node(GraphWaitMixin):
-    """The middleware ``Node`` on rclpy (same constructor and methods as on Cyclone DDS)."""
+class Service(RclpyService):
+    """As rclpy's ``Service``: the response's ``seq`` is filled; a guarded failure sends none.
 
-    def __init__(self, node_name, *, argv=None, namespace='', domain_id=None,
-                 parameter_overrides=None):
-        argv = sys.argv[1:] if argv is None else list(argv)
-        init(argv, domain_id)
-        from rclpy.parameter import Parameter as RosParameter
-        overrides = [RosParameter(k, value=v) for k, v in (parameter_overrides or {}).items()]
-        self._node = rclpy.create_node(node_name, namespace=namespace or None, cli_args=argv,
-                                       parameter_overrides=overrides)
-        _executor.add_node(self._node)
+    The callback is wrapped in :func:`..callback_guards.guard_service`: when it raises,
+    it returns :data:`..callback_guards.NO_REPLY` and :meth:`send_response` sends nothing
+    (rclpy itself would let the exception end the executor's spin).
+    """
+
+    def send_response(self, response, header) -> None:
+        """As rclpy's ``send_response``, skipping :data:`NO_REPLY` and numbering the reply."""
+        if response is NO_REPLY:
+            return
+        self._numbering.stamp(response)
+        super().send_response(response, header)
+
+
+class Timer(RclpyTimer):
+    """As rclpy's ``Timer``; ``destroy()`` also takes it off its node (as ``destroy_timer``).
+
+    rclpy's ``Timer.destroy()`` alone leaves the timer in the node's list and wait set
+    (a cancelled one-shot timer would be kept for the node's life).
+    """
+
+    def destroy(self) -> None:
+        """Destroy the timer and remove it from its node."""
+        node, self._hlwnet_node = getattr(self, '_hlwnet_node', None), None
+        if node is None or not node.destroy_timer(self):  # destroy_timer calls destroy()
+            super().destroy()
+
+
+def _adopt(entity, cls, **attrs):
+    """Make rclpy's ``entity`` an instance of our subclass ``cls`` (same layout)."""
+    entity.__class__ = cls
+    for name, value in attrs.items():
+        setattr(entity, name, value)
+    return entity
+
+
+class Node(GraphWaitMixin, RclpyNode):
+    """A plain ``rclpy.node.Node`` with this project's defaults and a few extras.
+
+    Everything rclpy has is rclpy's own: ``get_logger()`` (``/rosout``), ``get_clock()``
+    (a ``ROSClock``: ``/clock`` with ``use_sim_time``), timers, the graph API, the
+    parameter services with their descriptors. The constructor takes rclpy's keyword
+    arguments plus:
+
+    Args:
+        node_name: rclpy's.
+        argv: our extra: the command line whose ``--ros-args`` go to this node (default
+            ``sys.argv[1:]``; rclpy's ``cli_args``, when given, wins).
+        namespace: rclpy's.
+        domain_id: our extra: the DDS domain of the process's context (``rclpy.init``).
+        parameter_overrides: rclpy's list of ``Parameter``, or (our extra) a
+            ``{name: value}`` mapping.
+        **kwargs: the rest of rclpy's ``Node`` arguments, as rclpy means them.
+
+    Entities are rclpy's own classes with our extras in small subclasses (:class:`Publisher`,
+    :class:`Client`, :class:`Service`, :class:`Timer`): ``seq`` numbering (:mod:`..seq`)
+    and callback guards (:mod:`..callback_guards`).
+    """
+
+    def __init__(self, node_name, *, argv=None, namespace=None, domain_id=None,
+                 parameter_overrides=None, cli_args=None, **kwargs):
+        if cli_args is None:
+            cli_args = sys.argv[1:] if argv is None else list(argv)
+        init(cli_args, domain_id)
+        if isinstance(parameter_overrides, dict):
+            parameter_overrides = [RosParameter(k, value=v)
+                                   for k, v in parameter_overrides.items()]
+        super().__init__(node_name, namespace=namespace or None, cli_args=cli_args,
+                         parameter_overrides=parameter_overrides, **kwargs)
+        _executor.add_node(self)
         _nodes.append(self)
-        time_type = get_message_type('builtin_interfaces/msg/Time')
-        self._clock = _Clock(self._node.get_clock(), time_type)
-        self._fqn = self._node.get_fully_qualified_name()
-        self._declared = {}
 
-    def __getattr__(self, name):
-        # get_name, get_namespace, get_logger, count_publishers, ... come from rclpy.
-        node = self.__dict__.get('_node')
-        if node is None:
-            raise AttributeError(name)
-        return getattr(node, name)
+    # --- parameters ---------------------------------------------------------------------
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False, *,
+                          description=None, validator=None, read_only=None):
+        """As rclpy's ``declare_parameter``, accepting this project's form as well.
 
-    def get_clock(self):
-        """Clock with ``now()`` in ns (sim time when ``use_sim_time``)."""
-        return self._clock
+        rclpy's meaning: ``declare_parameter(name, value, descriptor, ignore_override)``
+        with a ``ParameterDescriptor`` (statically typed by ``value``'s type, unless the
+        descriptor says ``dynamic_typing``). Our extra form, which the nodes use:
+        ``declare_parameter(name, default, description, validator)``, i.e. a description
+        string in ``descriptor``'s place and a validator in ``ignore_override``'s (both may
+        also be given by keyword). It builds the descriptor itself
+        (:func:`..param_checks.descriptor_fields`): type from the default, the
+        description, the validator's bounds as ``integer_range``/``floating_point_range``
+        and its text as ``additional_constraints``, and ``read_only`` true unless
+        ``read_only=False`` (the nodes read their parameters once, in ``__init__``).
 
-    def declare_parameter(self, name, default, description='', validator=None):
-        """Declare through rclpy; type and validator checked as on the Cyclone backend."""
-        from rcl_interfaces.msg import ParameterDescriptor
-        P.check_name(name)
-        kind = P.type_name(default)
-        if name == 'use_sim_time' and self._node.has_parameter(name):
-            param = self._node.get_parameter(name)
-        else:
-            param = self._node.declare_parameter(
-                name, default, ParameterDescriptor(description=description,
-                                                   dynamic_typing=True))
-        value = P.coerce(param.value, kind)
-        if value is None:
-            raise ConfigError(f'parameter {name!r} of node {self._fqn} must be '
-                              f'{P.describe_type(kind)}; got {param.value!r}')
-        reason = validate_value(validator, value)
-        if reason is not None:
-            raise ConfigError(f'parameter {name!r} of node {self._fqn} = {value!r} is invalid: '
-                              f'{reason}')
-        result = Parameter(name, value, kind, description, 'rclpy')
-        self._declared[name] = result
-        return result
-
-    def get_parameter(self, name):
-        """A parameter declared through :meth:`declare_parameter`."""
-        return self._declared.get(name) or self._node.get_parameter(name)
-
-    def create_publisher(self, msg_type, topic, qos):
-        """Publisher that fills ``seq``."""
-        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
-        return _Publisher(self._node.create_publisher(msg_type, topic, to_profile(qos)), msg_type)
-
-    def create_subscription(self, msg_type, topic, callback, qos, *, validate=None, raw=False):
-        """Subscription whose callback errors and rejected messages are logged, not fatal."""
-        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
-        logger = self._node.get_logger()
-
-        def guarded(msg):
-            try:
-                verdict = None if validate is None else validate(msg)
-                if verdict is not None and verdict is not True:
-                    logger.warn(f'dropped a message on {topic}: {verdict}',
-                                throttle_duration_sec=1.0)
-                    return
-                callback(msg)
-            except Exception:  # noqa: BLE001 - keep the executor alive
-                _report_raise(logger, f'callback for {topic}')
-        return self._node.create_subscription(msg_type, topic, guarded, to_profile(qos), raw=raw)
-
-    def set_subscription_waking(self, subscription, waking: bool) -> None:
-        """No-op: rclpy's executor delivers every sample as it comes."""
-
-    def deliver_pending(self, subscription) -> int:
-        """0: rclpy's executor has already delivered what arrived."""
-        return 0
-
-    def create_service(self, srv_type, srv_name, callback):
-        """Service with the graph's service QoS; the response's ``seq`` is filled per server.
-
-        A callback that raises is logged and sends no reply (as on the Cyclone backend);
-        rclpy itself would let the exception end the executor's spin.
+        Either form: an override of the wrong type or one the validator rejects raises
+        :class:`~hlwnet_ros.errors.ConfigError` naming the node, the parameter and the
+        value (as on the Cyclone backend); an integer is accepted for a float parameter.
         """
-        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
-        counter = [0]
-        auto_seq = _has_seq(srv_type.Response)
-        logger = self._node.get_logger()
-
-        def serve(request, response):
-            try:
-                response = callback(request, response)
-            except Exception:  # noqa: BLE001 - one bad request must not end the node
-                _report_raise(logger, f'service {srv_name} callback (no reply sent)')
-                return _NO_REPLY
-            if auto_seq:
-                counter[0] += 1
-                response.seq = counter[0]
-            return response
-        service = self._node.create_service(srv_type, srv_name, serve,
-                                            qos_profile=to_profile(SERVICES))
-        send = service.send_response
-        # the executor sends whatever the callback returned: skip the no-reply marker
-        service.send_response = lambda response, header: (
-            None if response is _NO_REPLY else send(response, header))
-        return service
-
-    def create_client(self, srv_type, srv_name):
-        """Client with the graph's service QoS whose requests get ``seq`` filled."""
-        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
-        return _Client(self._node.create_client(srv_type, srv_name,
-                                                qos_profile=to_profile(SERVICES)), srv_type)
-
-    def create_timer(self, timer_period_sec, callback):
-        """Timer on the node's ROS clock; a callback that raises is logged, not fatal."""
-        logger = self._node.get_logger()
-
-        def guarded():
-            try:
-                callback()
-            except Exception:  # noqa: BLE001 - keep the executor alive
-                _report_raise(logger, 'timer callback')
-        timer = self._node.create_timer(timer_period_sec, guarded)
-        node, real_destroy = self._node, timer.destroy
-
-        def destroy():
-            # Timer.destroy() alone leaves the timer in the node's list (and wait set);
-            # Node.destroy_timer() removes it, then calls the real Timer.destroy()
-            timer.destroy = real_destroy
-            node.destroy_timer(timer)
-        timer.destroy = destroy
-        return timer
-
-    def count_services(self, srv_name):
-        """1 if a server of ``srv_name`` is known to the graph, else 0."""
-        fq = self._node.resolve_service_name(srv_name)
-        return int(any(name == fq for name, _ in self._node.get_service_names_and_types()))
+        if isinstance(descriptor, str):
+            description, descriptor = descriptor, None
+        if ignore_override is None or callable(ignore_override):
+            validator, ignore_override = validator or ignore_override, False
+        if name == 'use_sim_time':  # rclpy's own (its TimeSource declares it, through here)
+            if self.has_parameter(name):
+                return self.get_parameter(name)
+            return super().declare_parameter(name, value, descriptor, ignore_override)
+        if value is None or (descriptor is not None and descriptor.dynamic_typing):
+            return super().declare_parameter(name, value, descriptor, ignore_override)
+        P.check_name(name)
+        kind = P.type_name(value)
+        override = None if ignore_override else self._parameter_overrides.get(name)
+        given = value if override is None else override.value
+        typed = P.coerce(list(given) if isinstance(given, array.array) else given, kind)
+        fqn = self.get_fully_qualified_name()
+        if typed is None:
+            raise ConfigError(f'parameter {name!r} of node {fqn} must be '
+                              f'{P.describe_type(kind)}; got {given!r}')
+        reason = validate_value(validator, typed)
+        if reason is not None:
+            raise ConfigError(f'parameter {name!r} of node {fqn} = {typed!r} is invalid: '
+                              f'{reason}')
+        if override is not None:  # the checked value, typed as declared (int -> float)
+            self._parameter_overrides[name] = RosParameter(name, value=typed)
+        if descriptor is None:
+            descriptor = make_descriptor(
+                descriptor_fields(kind, description or '', validator,
+                                  True if read_only is None else read_only),
+                ParameterDescriptor, IntegerRange, FloatingPointRange)
+        try:
+            return super().declare_parameter(name, value, descriptor, ignore_override)
+        except ParameterException as exc:
+            raise ConfigError(f'parameter {name!r} of node {fqn}: {exc}') from None
 
     def unused_parameter_overrides(self):
-        """Not tracked on rclpy (rclpy keeps overrides internally)."""
+        """Our extra: ``-p`` names no declaration used (not tracked on rclpy: ``[]``)."""
         return []
+
+    # --- entities -----------------------------------------------------------------------
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        """As rclpy's ``create_publisher``, returning our :class:`Publisher` (fills ``seq``).
+
+        Our extras: ``msg_type`` may be a type name (``'pkg/msg/Name'``) and
+        ``qos_profile`` one of :mod:`..qos`'s profiles.
+        """
+        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
+        kwargs.setdefault('publisher_class', Publisher)
+        return super().create_publisher(msg_type, topic, to_profile(qos_profile), **kwargs)
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, *, validate=None,
+                            **kwargs):
+        """As rclpy's ``create_subscription`` with the callback behind a guard.
+
+        Our extras: ``validate(msg)`` may reject messages before the callback sees them,
+        and a callback's exception is logged instead of ending the spin
+        (:class:`..callback_guards.SubscriptionGuard`); ``msg_type`` and ``qos_profile``
+        as in :meth:`create_publisher`. ``raw=True`` etc. are rclpy's.
+        """
+        msg_type = get_message_type(msg_type) if isinstance(msg_type, str) else msg_type
+        guard = SubscriptionGuard(callback, self.get_logger(),
+                                  self.resolve_topic_name(topic), validate)
+        sub = super().create_subscription(msg_type, topic, guard, to_profile(qos_profile),
+                                          **kwargs)
+        sub.guard = guard
+        return sub
+
+    def set_subscription_waking(self, subscription, waking: bool) -> None:
+        """Our extra; a no-op here: rclpy's executor delivers every sample as it comes."""
+
+    def deliver_pending(self, subscription) -> int:
+        """Our extra; 0 here: rclpy's executor has already delivered what arrived."""
+        return 0
+
+    def create_service(self, srv_type, srv_name, callback, qos_profile=None, **kwargs):
+        """As rclpy's ``create_service``; default QoS the graph's, callback guarded.
+
+        A callback that raises is logged and sends no reply (as on the Cyclone backend);
+        the response's ``seq`` is numbered per server. Our extras: ``srv_type`` may be a
+        name (``'pkg/srv/Name'``), ``qos_profile`` one of :mod:`..qos`'s profiles.
+        """
+        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
+        guarded = guard_service(callback, self.get_logger(), srv_name)
+        service = super().create_service(srv_type, srv_name, guarded,
+                                         qos_profile=to_profile(qos_profile or SERVICES),
+                                         **kwargs)
+        return _adopt(service, Service, _numbering=SeqCounter(srv_type.Response))
+
+    def create_client(self, srv_type, srv_name, qos_profile=None, **kwargs):
+        """As rclpy's ``create_client``; default QoS the graph's, requests numbered (``seq``)."""
+        srv_type = get_service_type(srv_type) if isinstance(srv_type, str) else srv_type
+        client = super().create_client(srv_type, srv_name,
+                                       qos_profile=to_profile(qos_profile or SERVICES),
+                                       **kwargs)
+        return _adopt(client, Client, _numbering=SeqCounter(srv_type.Request))
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):
+        """As rclpy's ``create_timer``; a callback that raises is logged, not fatal."""
+        timer = super().create_timer(timer_period_sec,
+                                     guard_timer(callback, self.get_logger()), *args, **kwargs)
+        return _adopt(timer, Timer, _hlwnet_node=self)
 
     def _spin_once(self, timeout_sec):
         _executor.spin_once(timeout_sec=timeout_sec)
 
     def destroy_node(self):
-        """Remove from the executor and destroy the rclpy node."""
+        """As rclpy's ``destroy_node``, after taking the node off the process's executor."""
         if self in _nodes:
             _nodes.remove(self)
         if _executor is not None:
-            _executor.remove_node(self._node)
-        self._node.destroy_node()
+            _executor.remove_node(self)
+        return super().destroy_node()
 
 
 def init(argv=None, domain_id=None):

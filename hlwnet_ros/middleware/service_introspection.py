@@ -61,13 +61,12 @@ def configure(node, entity, state=ServiceIntrospectionState.CONTENTS) -> None:
         state: a :class:`ServiceIntrospectionState` (default ``CONTENTS``).
     """
     state = ServiceIntrospectionState(int(state))
-    rclpy_node = getattr(node, '_node', None)
-    if rclpy_node is None:  # the Cyclone backend: same method, our types
+    import sys
+    rclpy_backend = sys.modules.get('hlwnet_ros.middleware.rclpy_backend')
+    if rclpy_backend is None or not isinstance(node, rclpy_backend.RclpyNode):
+        # the Cyclone backend: rclpy's method, our types
         entity.configure_introspection(node.get_clock(), event_qos(), state)
         return
     from rclpy.service_introspection import ServiceIntrospectionState as RosState
-
-    from hlwnet_ros.middleware.rclpy_backend import to_profile
-    target = getattr(entity, '_client', entity)  # the backend wraps clients (seq filling)
-    target.configure_introspection(rclpy_node.get_clock(), to_profile(event_qos()),
+    entity.configure_introspection(node.get_clock(), rclpy_backend.to_profile(event_qos()),
                                    RosState(int(state)))

@@ -28,7 +28,7 @@ import time
 import numpy as np
 
 from hlwnet_ros.middleware import Node
-from hlwnet_ros.middleware.clock import from_msg, to_msg
+from hlwnet_ros.middleware.clock import from_msg, to_msg, wall_msg
 from hlwnet_ros.middleware.qos import RELIABLE
 from hlwnet_ros.network.allocation import pf_shares
 from hlwnet_ros.nodes import topics
@@ -146,7 +146,7 @@ class AccessPoint(GraphNodeMixin, Node):
         response.commit_step = int(request.step)
         if delay <= 0.0:
             self.attached.add(ue)
-            response.ap_committed = self.get_clock().wall_msg()
+            response.ap_committed = wall_msg(self)
             response.ap_committed_sim = response.ap_received_sim
         elif p.realtime:
             at_ns = received_ns + int(round(delay * 1e9))
@@ -160,7 +160,7 @@ class AccessPoint(GraphNodeMixin, Node):
             step = commit_step(int(request.step), delay, p.step_s)
             self.joining[ue] = step
             response.commit_step = step
-            response.ap_committed = self.get_clock().wall_msg()
+            response.ap_committed = wall_msg(self)
             response.ap_committed_sim = self.stamp_of(step)
 
     def _sim_received(self, request):
@@ -192,7 +192,7 @@ class AccessPoint(GraphNodeMixin, Node):
             self.joining.pop(ue, None)
             self.released += 1
             self._rt_dirty = True
-            response.old_ap_released = self.get_clock().wall_msg()
+            response.old_ap_released = wall_msg(self)
             response.old_ap_released_sim = (self.stamp_of(self._told) if self.params.realtime
                                             else request.release_sent_sim)
         response.n_attached = len(self.attached) + len(self.joining)

@@ -17,7 +17,7 @@ old AP. Without a delay nothing is pending and the legs run back to back, as bef
 
 import time
 
-from hlwnet_ros.middleware.clock import from_msg
+from hlwnet_ros.middleware.clock import from_msg, wall_msg
 from hlwnet_ros.network.handover import classify
 from hlwnet_ros.network.handover import HHO
 from hlwnet_ros.nodes import topics
@@ -77,7 +77,7 @@ class HandoverSignalling:
         ev = self._event_type(handover_id=(self.ue_id << 32) | self.attempts,
                               stamp=sim_now, step=step, ue_id=self.ue_id,
                               from_ap=from_ap, to_ap=to_ap, kind=self._kind(from_ap, to_ap))
-        ev.request_sent = self.node.get_clock().wall_msg()
+        ev.request_sent = wall_msg(self.node)
         ev.request_sent_sim = sim_now
         self.current = attempt = _Attempt(ev, on_moved, on_done)
         request = self._admit.Request(
@@ -95,7 +95,7 @@ class HandoverSignalling:
 
     def _admitted(self, attempt, response) -> None:
         ev = attempt.event
-        ev.response_received = self.node.get_clock().wall_msg()
+        ev.response_received = wall_msg(self.node)
         ev.response_received_sim = self.node.stamp_of(self.node.current_step)
         if response is None or not response.accepted:
             ev.outcome = ev.OUTCOME_TIMEOUT if response is None else ev.OUTCOME_REJECTED
@@ -150,7 +150,7 @@ class HandoverSignalling:
     def _commit_reached(self, attempt) -> None:
         """The reply counts as arrived now: stamp it and release the old AP."""
         ev = attempt.event
-        ev.response_received = self.node.get_clock().wall_msg()
+        ev.response_received = wall_msg(self.node)
         ev.response_received_sim = self.node.stamp_of(self.node.current_step)
         attempt.commit_step = None
         self._send_release(attempt)
@@ -159,7 +159,7 @@ class HandoverSignalling:
         ev = attempt.event
         request = self._release.Request(
             handover_id=ev.handover_id, stamp=ev.stamp, step=ev.step, ue_id=self.ue_id,
-            ap_id=ev.from_ap, new_ap=ev.to_ap, release_sent=self.node.get_clock().wall_msg(),
+            ap_id=ev.from_ap, new_ap=ev.to_ap, release_sent=wall_msg(self.node),
             release_sent_sim=self.node.stamp_of(self.node.current_step))
         self.calls.call(self._release, topics.release_service(ev.from_ap), request,
                         lambda resp: self._released(attempt, resp))

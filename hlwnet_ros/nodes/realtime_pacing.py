@@ -123,7 +123,7 @@ class RealtimeSimMixin:
         self._aps_event_driven = p.scenario.allocation != 'pf'
         if self.realtime:
             self._rt_raise_priority()
-        if self.realtime and self.get_clock().uses_sim_time:
+        if self.realtime and self.get_clock().ros_time_is_active:
             raise ConfigError('parameter use_sim_time: in realtime mode room_sim paces the '
                               'steps by the wall clock and publishes /clock; start it with '
                               'use_sim_time:=false (hlwnet run does)')

@@ -9,7 +9,6 @@ Only :meth:`RunParams.run_config` imports the policy's module (it validates the 
 way ``hlwnet simulate`` does); UE agents and APs stay free of numba by never calling it.
 """
 
-import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -17,6 +16,7 @@ from hlwnet_ros.engine.run_config import CONDITION_INFO, MAX_DURATION_S, MAX_SPE
     MAX_UES, RUNTIME_LAG
 from hlwnet_ros.engine.scheduler import round_steps
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.middleware.param_checks import in_range, one_of, positive
 from hlwnet_ros.scenario import Scenario, load_scenario
 
 #: Default of ``hlwnet run --ues`` (``hlwnet simulate`` defaults to 50).
@@ -108,20 +108,8 @@ def join_items(items) -> str:
     return '; '.join(items or ())
 
 
-def _choice(options):
-    return lambda v: None if v in options else f'must be one of {", ".join(options)}'
-
-
-def _in_range(lo, hi, lo_open=False):
-    def check(v):
-        if not math.isfinite(v) or (v <= lo if lo_open else v < lo) or v > hi:
-            return f'must be in {"(" if lo_open else "["}{lo:g}, {hi:g}]'
-        return None
-    return check
-
-
-def _positive(v):
-    return None if math.isfinite(v) and v > 0 else 'must be > 0'
+# validators whose bounds and choices reach the parameters' ROS descriptors
+_choice, _in_range, _positive = one_of, in_range, positive
 
 
 def _policy_name(v):

@@ -63,7 +63,7 @@ class RealtimeAgentMixin:
         self._rt_clients_since = time.monotonic()
         if not self.realtime:
             return
-        if self.params.signalling_delay_s > 0 and self.get_clock().uses_sim_time:
+        if self.params.signalling_delay_s > 0 and self.get_clock().ros_time_is_active:
             raise ConfigError('parameter use_sim_time: in realtime mode a delayed handover '
                               'reply is held on a wall timer; start the agent with '
                               'use_sim_time:=false (hlwnet run does)')

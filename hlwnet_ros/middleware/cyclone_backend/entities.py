@@ -7,11 +7,9 @@ consumed by the middleware's own codecs; cyclonedds-python only moves them
 
 A subscription survives bad input: undecodable bytes, and messages its ``validate`` hook
 rejects, are dropped with a (rate-limited) warning; an exception in the callback is logged
-with its traceback and the loop goes on.
+with its traceback and the loop goes on (:class:`..callback_guards.SubscriptionGuard`,
+shared with the rclpy backend). Publishers number ``seq`` with :class:`..seq.SeqCounter`.
 """
-
-import time
-import traceback
 
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
@@ -20,17 +18,17 @@ from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.util import duration
 
+from hlwnet_ros.middleware.callback_guards import SubscriptionGuard
 from hlwnet_ros.middleware.cdr import CdrError
 from hlwnet_ros.middleware.exceptions import MiddlewareError
 from hlwnet_ros.middleware.names import dds_topic
+from hlwnet_ros.middleware.seq import SeqCounter
 
 ANY_STATE = SampleState.Any | ViewState.Any | InstanceState.Any
 TAKE_BATCH = 256
 """Samples taken per reader per wake-up (the condition stays set if more remain)."""
 MAX_BLOCKING_S = 10
 """How long a reliable write may block on a full keep-all history before it fails."""
-LOG_EVERY_S = 1.0
-"""Minimum seconds between two warnings of one subscription about dropped messages."""
 _PAD = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
@@ -80,19 +78,19 @@ class Publisher:
         self._writer = DataWriter(ctx.participant, topic, qos=dds_qos(qos, user_data, True))
         self._ref = self._writer._ref
         self.gid = gid_of(self._writer)
-        self._auto_seq = any(name == 'seq' and ft.kind == 'prim' and ft.name == 'uint64'
-                             and not ft.array for name, ft in msg_type._field_types)
-        self.seq = 0
+        self._numbering = SeqCounter(msg_type)
+
+    @property
+    def seq(self) -> int:
         """Sequence number of the last published message."""
+        return self._numbering.seq
 
     def publish(self, msg) -> None:
         """Serialize and send ``msg`` (an instance of this publisher's type)."""
         if type(msg) is not self.msg_type:
             raise TypeError(f'{self.topic_name} carries {self.msg_type.__msgtype__}, '
                             f'not {type(msg).__name__}')
-        if self._auto_seq:
-            self.seq += 1
-            msg.seq = self.seq
+        self._numbering.stamp(msg)
         write_bytes(self._ref, msg.serialize(), self.topic_name)
 
     def publish_raw(self, data: bytes) -> None:
@@ -125,16 +123,12 @@ class Subscription:
         self.topic_name = fq_topic
         self.qos = qos
         self.callback = callback
-        self.validate = validate
         self.raw = raw
         self.received = 0
         """Samples taken from DDS."""
-        self.dropped = 0
-        """Samples not delivered: undecodable or rejected by ``validate``."""
-        self.errors = 0
-        """Callbacks that raised."""
+        self.guard = SubscriptionGuard(callback, logger, fq_topic, validate)
+        """Validation and exception guard (its ``dropped`` / ``errors`` count)."""
         self._logger = logger
-        self._last_log = 0.0
         typename = msg_type.__msgtype__
         topic = ctx.topic(dds_topic(fq_topic), typename)
         user_data = f'typehash={ctx.registry.type_hash(typename)};'
@@ -180,41 +174,27 @@ class Subscription:
                 self.received += 1
                 self.dispatch(data)
 
+    @property
+    def dropped(self) -> int:
+        """Samples not delivered: undecodable or rejected by ``validate``."""
+        return self.guard.dropped
+
+    @property
+    def errors(self) -> int:
+        """Callbacks that raised."""
+        return self.guard.errors
+
     def dispatch(self, data) -> None:
         """Decode, validate and deliver one serialized sample."""
         if self.raw:
-            msg = data
-        else:
-            try:
-                msg = self.msg_type.deserialize(data)
-            except CdrError as exc:
-                self._drop(str(exc))
-                return
-        if self.validate is not None:
-            try:
-                verdict = self.validate(msg)
-            except Exception as exc:  # noqa: BLE001 - a broken validator must not kill the loop
-                verdict = f'validator raised {exc!r}'
-            if verdict is not None and verdict is not True:
-                self._drop('rejected by validate' if verdict is False else str(verdict))
-                return
+            self.guard(data)
+            return
         try:
-            self.callback(msg)
-        except Exception:  # noqa: BLE001 - report and keep spinning
-            self.errors += 1
-            self._rate_limited('error', f'callback for {self.topic_name} raised:\n'
-                                        f'{traceback.format_exc().rstrip()}')
-
-    def _drop(self, reason):
-        self.dropped += 1
-        self._rate_limited('warn', f'dropped a message on {self.topic_name}: {reason} '
-                                   f'({self.dropped} dropped so far)')
-
-    def _rate_limited(self, level, text):
-        now = time.monotonic()
-        if now - self._last_log >= LOG_EVERY_S:
-            self._last_log = now
-            getattr(self._logger, level)(text)
+            msg = self.msg_type.deserialize(data)
+        except CdrError as exc:
+            self.guard.drop(str(exc))
+            return
+        self.guard(msg)
 
     def get_publisher_count(self) -> int:
         """Number of matched writers."""

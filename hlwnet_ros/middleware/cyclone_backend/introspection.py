@@ -95,7 +95,7 @@ class EventWriter:
 
     def serialize(self, event_type, gid, seq, message) -> bytes:
         """The event's CDR (packed directly: the message classes cost 3x as much)."""
-        sec, nanosec = divmod(self._clock.now(), 1_000_000_000)
+        sec, nanosec = divmod(self._clock.now().nanoseconds, 1_000_000_000)
         buf = bytearray(ENCAPSULATION_LE)
         buf += _INFO.pack(event_type, sec, nanosec, gid, seq)
         if self.state != ServiceIntrospectionState.CONTENTS:

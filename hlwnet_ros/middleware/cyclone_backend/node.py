@@ -1,8 +1,20 @@
-"""``Node`` on Cyclone DDS: the small rclpy-like API the graph's nodes are written against."""
+"""``Node`` on Cyclone DDS: the subset of ``rclpy.node.Node`` the graph's nodes use.
+
+Under rclpy's names and meaning (``declare_parameter(name, value, descriptor,
+ignore_override)``, ``get_logger()`` with ``throttle_duration_sec``, ``create_timer``,
+``get_clock()`` whose ``now()`` is a ``Time``, ``get_name``/``get_namespace``/
+``get_fully_qualified_name``, ``count_publishers``/``count_subscribers``/
+``count_services``, ``get_publishers_info_by_topic``), with the same rclpy-compatible
+extras as the rclpy backend's ``Node`` (the project's ``declare_parameter(name, default,
+description, validator)`` form, type names for classes, ``validate=`` on subscriptions).
+What rclpy does not have here: parameter services, ``/rosout``, callback groups
+(accepted, ignored: one thread spins every node of the process).
+"""
 
 import sys
 
 from hlwnet_ros.middleware import names
+from hlwnet_ros.middleware.callback_guards import guard_timer
 from hlwnet_ros.middleware.clock import Clock
 from hlwnet_ros.middleware.cyclone_backend import runtime
 from hlwnet_ros.middleware.cyclone_backend.entities import Publisher, Subscription
@@ -23,14 +35,20 @@ class Node(GraphWaitMixin):
         argv: command line to take ``--ros-args`` from (default ``sys.argv[1:]``).
         namespace: default namespace (``-r __ns:=/NS`` overrides it).
         domain_id: DDS domain for the process participant (default ``ROS_DOMAIN_ID``).
-        parameter_overrides: ``{name: value}`` applied after the command line.
+        parameter_overrides: ``{name: value}`` applied after the command line, or rclpy's
+            list of ``Parameter`` (anything with ``.name`` and ``.value``).
+        cli_args: rclpy's name for the node's own arguments; wins over ``argv``.
 
     Raises:
         ConfigError: a malformed ``--ros-args`` section or name.
     """
 
     def __init__(self, node_name, *, argv=None, namespace='', domain_id=None,
-                 parameter_overrides=None):
+                 parameter_overrides=None, cli_args=None):
+        if cli_args is not None:
+            argv = cli_args
+        if parameter_overrides is not None and not isinstance(parameter_overrides, dict):
+            parameter_overrides = {p.name: p.value for p in parameter_overrides}
         ros_args = parse_ros_args(sys.argv[1:] if argv is None else argv)
         self._name = names.check_node_name(ros_args.node_name(node_name))
         self._namespace = names.check_namespace(ros_args.namespace(node_name, namespace))
@@ -39,7 +57,8 @@ class Node(GraphWaitMixin):
         self._logger = Logger(self._name, level_for(self._name, ros_args.log_levels))
         self._params = ParameterStore(self._fqn, ros_args, parameter_overrides)
         use_sim_time = self.declare_parameter(
-            'use_sim_time', False, 'follow /clock instead of the wall clock').value
+            'use_sim_time', False, 'follow /clock instead of the wall clock',
+            read_only=False).value
         self.context = runtime.get_context(domain_id)
         self._readers, self._writers = [], []
         # Entities live as long as the node (cyclonedds deletes unreferenced readers/writers).
@@ -74,20 +93,47 @@ class Node(GraphWaitMixin):
         """The node's clock (sim time when ``use_sim_time`` is true)."""
         return self._clock
 
-    def declare_parameter(self, name, default, description='', validator=None):
-        """Declare a parameter; see :meth:`.param_store.ParameterStore.declare`."""
-        return self._params.declare(name, default, description, validator)
+    def declare_parameter(self, name, value=None, descriptor=None, ignore_override=False, *,
+                          description=None, validator=None, read_only=None):
+        """Declare a parameter: rclpy's signature, and the project's form as well.
+
+        rclpy's meaning: ``declare_parameter(name, value, descriptor, ignore_override)``
+        (typed by ``value``; ``descriptor`` a ``ParameterDescriptor`` of rcl_interfaces or
+        of :mod:`..param_checks`). Our extra form: ``declare_parameter(name, default,
+        description, validator)`` (a description string in ``descriptor``'s place, a
+        validator in ``ignore_override``'s); the descriptor is then built as on the rclpy
+        backend, ``read_only`` unless ``read_only=False``. See
+        :meth:`..param_store.ParameterStore.declare`.
+        """
+        if isinstance(descriptor, str):
+            description, descriptor = descriptor, None
+        if ignore_override is None or callable(ignore_override):
+            validator, ignore_override = validator or ignore_override, False
+        return self._params.declare(name, value, description or '', validator, descriptor,
+                                    ignore_override, True if read_only is None else read_only)
 
     def get_parameter(self, name):
         """A declared parameter (``.value``)."""
         return self._params.get(name)
+
+    def get_parameters(self, names):
+        """The declared parameters ``names`` (rclpy's)."""
+        return [self._params.get(name) for name in names]
+
+    def describe_parameter(self, name):
+        """The ``ParameterDescriptor`` of a declared parameter (rclpy's)."""
+        return self._params.get(name).descriptor
+
+    def describe_parameters(self, names):
+        """The descriptors of ``names`` (rclpy's)."""
+        return [self.describe_parameter(name) for name in names]
 
     def has_parameter(self, name) -> bool:
         """Whether ``name`` is declared."""
         return self._params.has(name)
 
     def set_parameter(self, name, value):
-        """Change a declared parameter (type and validator checked)."""
+        """Our extra: change a declared, not read-only parameter (type, validator checked)."""
         return self._params.set(name, value)
 
     def unused_parameter_overrides(self):
@@ -121,8 +167,12 @@ class Node(GraphWaitMixin):
         return pub
 
     def create_subscription(self, msg_type, topic, callback, qos, *, validate=None,
-                            raw=False):
-        """Subscription calling ``callback(msg)``; ``validate(msg)`` may reject messages."""
+                            raw=False, callback_group=None):
+        """Subscription calling ``callback(msg)``; ``validate(msg)`` may reject messages.
+
+        ``raw`` and ``callback_group`` (ignored) are rclpy's; ``validate`` is our extra
+        (:class:`..callback_guards.SubscriptionGuard`).
+        """
         sub = Subscription(self.context, self._logger, self._type(msg_type),
                            self.resolve_topic_name(topic), callback, as_qos(qos), validate,
                            raw)
@@ -156,9 +206,18 @@ class Node(GraphWaitMixin):
         cli.introspection.on_writer = lambda gid: self._register(writers=[gid])
         return cli
 
-    def create_timer(self, timer_period_sec, callback):
-        """Timer on this node's clock (sim time when ``use_sim_time``)."""
-        timer = Timer(self.context, self._logger, self._clock, timer_period_sec, callback)
+    def create_timer(self, timer_period_sec, callback, callback_group=None, clock=None,
+                     autostart=True):
+        """As rclpy's ``create_timer``; a callback that raises is logged, not fatal.
+
+        On ``clock`` (default the node's: sim time when ``use_sim_time``), started unless
+        ``autostart`` is false; ``callback_group`` is ignored. The guard is
+        :func:`..callback_guards.guard_timer`.
+        """
+        timer = Timer(self.context, clock or self._clock, timer_period_sec,
+                      guard_timer(callback, self._logger))
+        if not autostart:
+            timer.cancel()
         self._timers.append(timer)
         return timer
 

@@ -20,6 +20,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy
 from cyclonedds.sub import DataReader
 
+from hlwnet_ros.middleware.callback_guards import NO_REPLY, guard_service
 from hlwnet_ros.middleware.cdr import ENCAPSULATION_LE, CdrError
 from hlwnet_ros.middleware.cyclone_backend.entities import (ANY_STATE, TAKE_BATCH, dds_qos,
                                                             gid_of, write_bytes)
@@ -27,6 +28,7 @@ from hlwnet_ros.middleware.cyclone_backend.introspection import EventWriter, hea
 from hlwnet_ros.middleware.futures import Future
 from hlwnet_ros.middleware.names import dds_service_topics
 from hlwnet_ros.middleware.qos import SERVICES
+from hlwnet_ros.middleware.seq import SeqCounter
 from hlwnet_ros.middleware.service_introspection import (REQUEST_RECEIVED, REQUEST_SENT,
                                                          RESPONSE_RECEIVED, RESPONSE_SENT)
 
@@ -36,11 +38,6 @@ BODY_OFFSET = 4 + HEADER.size
 GUID_MASK = 0xFFFF_FFFF_FFFF_FFFF
 HOLD_REPLY_S = 5.0
 """How long a reply waits for the asking client's reply reader to match."""
-
-
-def _has_seq(msg_type):
-    return any(n == 'seq' and ft.name == 'uint64' and not ft.array
-               for n, ft in msg_type._field_types)
 
 
 def _user_data_value(endpoint, key):
@@ -113,13 +110,13 @@ class Service:
         self.srv_type = srv_type
         self.service_name = fq_name
         self.callback = callback
+        self._guarded = guard_service(callback, logger, fq_name)
         self.served = 0
         self.errors = 0
         self._logger = logger
         self._io = _Endpoints(ctx, srv_type, fq_name, 'serviceid', request_writer=False)
         self._ctx = ctx
-        self._seq = 0
-        self._auto_seq = _has_seq(srv_type.Response)
+        self._numbering = SeqCounter(srv_type.Response)
         self._client_of = {}
         self._ready_clients = set()
         self._reply_readers_seen = set()
@@ -152,17 +149,11 @@ class Service:
             return
         if self.introspection.on:
             self.introspection.publish(REQUEST_RECEIVED, *header_gid_and_seq(data), request)
-        try:
-            response = self.callback(request, self.srv_type.Response())
-            if type(response) is not self.srv_type.Response:
-                raise TypeError(f'the callback returned {response!r}, not a Response')
-        except Exception as exc:  # noqa: BLE001 - no reply; the client times out
+        response = self._guarded(request, self.srv_type.Response())
+        if response is NO_REPLY:  # logged by the guard; the client times out
             self.errors += 1
-            self._logger.error(f'service {self.service_name} callback failed: {exc!r}')
             return
-        if self._auto_seq:
-            self._seq += 1
-            response.seq = self._seq
+        self._numbering.stamp(response)
         buf = bytearray(ENCAPSULATION_LE)
         buf += data[4:BODY_OFFSET]
         response.serialize_into(buf)
@@ -235,8 +226,8 @@ class Client:
         self._io = _Endpoints(ctx, srv_type, fq_name, 'clientid', request_writer=True)
         self._guid = self._io.writer.instance_handle & GUID_MASK
         self._guid_bytes = struct.pack('<Q', self._guid)
-        self._auto_seq = _has_seq(srv_type.Request)
-        self._seq = 0
+        self._numbering = SeqCounter(srv_type.Request)
+        """Numbers the requests: ``seq`` (when the type has one) and the request header."""
         self._pending = {}
         self._ctx = ctx
         self.introspection = EventWriter(ctx, srv_type, fq_name)
@@ -269,19 +260,18 @@ class Client:
         """Send ``request``; the future completes (from the spin loop) with the response."""
         if type(request) is not self.srv_type.Request:
             raise TypeError(f'{self.service_name} takes {self.srv_type.Request.__msgtype__}')
-        self._seq += 1
-        if self._auto_seq:
-            request.seq = self._seq
+        self._numbering.stamp(request)
+        seq = self._numbering.seq
         buf = bytearray(ENCAPSULATION_LE)
-        buf += HEADER.pack(self._guid, self._seq)
+        buf += HEADER.pack(self._guid, seq)
         request.serialize_into(buf)
         future = Future()
-        self._pending[self._seq] = future
+        self._pending[seq] = future
         self._set_waking(True)
         try:
             write_bytes(self._io.writer._ref, bytes(buf), self.service_name)
         except Exception as exc:  # noqa: BLE001 - surfaces through the future
-            del self._pending[self._seq]
+            del self._pending[seq]
             self._set_waking(bool(self._pending))
             future.set_exception(exc)
             return future
