@@ -92,7 +92,7 @@ def test_rclpys_declare_form_with_a_descriptor(mw):
 
 
 def test_timers_autostart_and_survive_a_raising_callback(mw):
-    """rclpy's ``create_timer(period, cb, autostart=)``; an exception is logged, not fatal."""
+    """As rclpy's ``create_timer(period, cb, autostart=)``; an exception is logged, not fatal."""
     node = mw.Node('t', argv=[])
     ticks, held = [], []
 
