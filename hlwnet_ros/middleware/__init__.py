@@ -15,7 +15,7 @@
 On rclpy (the default) ``Node`` is a plain ``rclpy.node.Node`` subclass; on Cyclone DDS it
 implements the subset of rclpy's API the nodes use, under rclpy's names and meaning
 (``ParameterDescriptor``, ``IntegerRange`` and ``FloatingPointRange`` are
-rcl_interfaces' classes there and same-field stand-ins here). The project's extras are
+rcl_interfaces' classes on rclpy, same-field stand-ins on Cyclone DDS). The project's extras are
 small helpers both backends share: :mod:`.seq` (``seq`` numbering), :mod:`.callback_guards`
 (``validate`` hooks, exception-safe callbacks), :mod:`.param_checks` (validators whose
 bounds become descriptor ranges) and :mod:`.clock` (``now_ns``, ``wall_msg``,

@@ -15,6 +15,12 @@ them in these guards:
 Reports are rate-limited per guard (:data:`REPORT_EVERY_S`), so a node can keep
 receiving a flood of bad input without flooding its log. Logging goes through the
 node's ``get_logger()`` (rclpy's own logger, so ``/rosout``, on the rclpy backend).
+
+What stays on ``Node``: the ``validate=`` keyword of ``create_subscription`` (the nodes
+pass their validators that way; it only hands them to :class:`SubscriptionGuard`), and
+the guards are applied by ``create_subscription`` / ``create_timer`` / ``create_service``
+themselves, because a callback rclpy's executor runs unguarded ends the process: every
+callback must be guarded, not only those a node remembers to wrap.
 """
 
 import time
