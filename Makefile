@@ -29,7 +29,7 @@ TEST_CACHE_DIR := $(CURDIR)/.cache/hlwnet
 
 PYTEST_ARGS ?= -q
 
-.PHONY: help venv ros-msgs train-venv test demo lint models paper clean distclean
+.PHONY: help venv ros-msgs train-venv test demo lint models msnn-models paper clean distclean
 
 help:
 	@echo 'make demo        set up .venv, then run a 20-UE, 5 s game-theory simulation'
@@ -73,18 +73,27 @@ demo: venv
 	$(VENV)/bin/hlwnet run --ues 20 --policy ms-atcnn --speed 5 --duration 5 --seed 1 \
 		--out bags/demo --overwrite
 
-# Regenerate every shipped model from scratch (ATCNN first: the MSNN labels use it).
+# Regenerate every shipped model from scratch (ATCNN first: the MSNN labels use it). The
+# MSNN label tolerance dG per criterion: ji2024 (the default MSNNs) at 10 %, the candidate
+# the gap decomposition's oracle ranks best (issue 13, REPRODUCTION.md); paper at the
+# paper's 5 %. `make msnn-models` retrains only the MSNNs (seeded: the same files again).
+MSNN_LABELS := paper:0.05 ji2024:0.1
+
 models: venv train-venv
 	$(VENV)/bin/hlwnet dataset atcnn --snapshots 16000 --seed 1 --out build/atcnn_ji2024
 	$(VENV)/bin/hlwnet train atcnn --data build/atcnn_ji2024 --epochs 25 --patience 4 --threads 1 \
 		--out hlwnet_ros/models/atcnn_ji2024.npz --log hlwnet_ros/models/atcnn_ji2024_train
 	$(VENV)/bin/hlwnet evaluate atcnn --snapshots 2000 --seed 7 \
 		--json build/atcnn_ji2024_eval.json --card
-	for c in paper ji2024; do \
-		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --per-type 8000 --seed 1 \
-			--out build/msnn/$${c}_train && \
-		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --per-type 1000 --seed 2 \
-			--out build/msnn/$${c}_test && \
+	$(MAKE) msnn-models
+
+msnn-models: venv train-venv
+	for cd in $(MSNN_LABELS); do \
+		c=$${cd%%:*}; dg=$${cd#*:}; \
+		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --degradation $$dg --per-type 8000 \
+			--seed 1 --out build/msnn/$${c}_train && \
+		$(VENV)/bin/hlwnet dataset msnn --criterion $$c --degradation $$dg --per-type 1000 \
+			--seed 2 --out build/msnn/$${c}_test && \
 		$(VENV)/bin/hlwnet train msnn --data build/msnn/$${c}_train --out hlwnet_ros/models && \
 		$(VENV)/bin/hlwnet evaluate msnn --data build/msnn/$${c}_test \
 			--models hlwnet_ros/models --json build/msnn/$${c}_eval.json --card || exit 1; \
@@ -94,15 +103,15 @@ models: venv train-venv
 
 # Every experiment of the paper with the default trial counts into results/ (with the
 # gap decomposition, which replays gap-cdf's runs and so comes after it), the
-# handover-cost variant, MS-ATCNN with the ji2024-criterion MSNN (the labels that track
-# Table III), then REPRODUCTION.md (finished trials are cached, so an interrupted run
-# resumes).
+# handover-cost variant, MS-ATCNN with the paper-criterion MSNN (the paper's own labels;
+# the default MSNNs are ji2024's), then REPRODUCTION.md (finished trials are cached, so an
+# interrupted run resumes).
 paper: venv
 	$(VENV)/bin/hlwnet experiment all --out results
 	$(VENV)/bin/hlwnet experiment speed --handover-cost --out results
 	for e in update-schemes speed ues gap-cdf; do \
-		$(VENV)/bin/hlwnet experiment $$e --option msnn_criterion=ji2024 \
-			--suffix ji2024-labels --out results || exit 1; \
+		$(VENV)/bin/hlwnet experiment $$e --option msnn_criterion=paper \
+			--suffix paper-labels --out results || exit 1; \
 	done
 	$(VENV)/bin/hlwnet experiment reproduction --out results --report REPRODUCTION.md
 

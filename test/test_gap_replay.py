@@ -56,7 +56,8 @@ def test_the_ideal_schedule_is_atcnn_every_step_and_gt_is_recorded(recorded):
     _, trace = recorded
     every = replay.label_schedule(np.ones((trace.n_run, trace.n_ues), np.int64))
     assert np.array_equal(every.hosts(trace.atcnn, trace.n_run), trace.atcnn[:trace.n_run])
-    assert trace.gt.shape == trace.atcnn.shape and trace.gt.min() >= 0
+    assert trace.gt.shape == trace.atcnn.shape and trace.gt[:trace.n_run].min() >= 0
+    assert (trace.gt[trace.n_run:] == -1).all()  # GT is solved on the run's own steps only
 
 
 def test_schedule_hosts_hold_each_update_until_the_next():
@@ -71,9 +72,10 @@ def test_schedule_hosts_hold_each_update_until_the_next():
     assert got.steps[got.ues == 1].tolist() == [0, 1, 2, 3]
 
 
-def _random_trace(seed: int, n_run: int = 4, n: int = 5, a: int = 3) -> replay.RunTrace:
+def _random_trace(seed: int, n_run: int = 4, n: int = 5, a: int = 3,
+                  lookahead: int = replay.LOOKAHEAD) -> replay.RunTrace:
     rng = np.random.default_rng(seed)
-    s = n_run + replay.LOOKAHEAD
+    s = n_run + lookahead
     # hosts that persist for a while and then switch, so labels fall inside the window
     switch = rng.integers(1, 120, size=n)
     first, second = rng.integers(0, a, size=n), rng.integers(0, a, size=n)
@@ -85,9 +87,8 @@ def _random_trace(seed: int, n_run: int = 4, n: int = 5, a: int = 3) -> replay.R
                            None, n_run, 0.01)
 
 
-def _brute_labels(trace, criterion, dg):
+def _brute_labels(trace, criterion, dg, w=replay.WINDOW):
     """The label of every (t0, k) from per-step allocations and explicit averages."""
-    w = replay.WINDOW
     out = np.zeros((trace.n_run, trace.n_ues), np.int64)
     for t0 in range(trace.n_run):
         for k in range(trace.n_ues):
@@ -118,6 +119,24 @@ def test_oracle_labels_match_a_brute_force_reference(criterion):
     for dg, got in labels.items():
         assert np.array_equal(got, _brute_labels(trace, criterion, dg)), dg
         assert got.min() >= 1 and got.max() <= replay.WINDOW
+
+
+@pytest.mark.parametrize('criterion', replay.ORACLE_CRITERIA)
+def test_labels_of_every_window_come_from_one_pass(criterion):
+    trace = _random_trace(4, n_run=3, lookahead=260)
+    labels = replay.oracle_labels_windows(trace, criterion, (0.02,), (40, replay.WINDOW, 259))
+    assert np.array_equal(labels[replay.WINDOW][0.02],
+                          replay.oracle_labels(trace, criterion, (0.02,))[0.02])
+    for w in (40, 259):
+        assert np.array_equal(labels[w][0.02], _brute_labels(trace, criterion, 0.02, w)), w
+    assert (labels[259][0.02] >= labels[replay.WINDOW][0.02]).all()
+    with pytest.raises(ConfigError, match='recorded steps'):
+        replay.oracle_labels_windows(trace, criterion, (0.02,), (260,))
+
+
+def test_the_uncapped_window_is_the_run_s_length_and_at_least_the_cap():
+    assert replay.uncapped_window(1000) == 1000
+    assert replay.uncapped_window(10) == replay.WINDOW
 
 
 def test_paper_oracle_labels_are_the_label_module_s_own():

@@ -57,7 +57,7 @@ def add_parser(subparsers):
                                         'msnn_models=DIR or atcnn_model=FILE (repeatable)')
     p.add_argument('--suffix', metavar='TAG',
                    help='write NAME-TAG.* instead of NAME.* (a variant, e.g. with --option '
-                        'msnn_criterion=ji2024 --suffix ji2024-labels); letters, digits, -')
+                        'msnn_criterion=paper --suffix paper-labels); letters, digits, -')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: all cores)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',

@@ -62,9 +62,10 @@ def add_parser(subparsers):
 def add_msnn_criterion_flag(p) -> None:
     """``--msnn-criterion``: which shipped MSNN labels ``ms-atcnn`` uses (shared with ``run``)."""
     p.add_argument('--msnn-criterion', choices=MSNN_CRITERIA, default=None,
-                   help='MSNN models of ms-atcnn: trained on the paper\'s interval-average '
-                        'labels (paper, the default) or the authors\' instantaneous ones '
-                        '(ji2024); the same as --option msnn_criterion=...')
+                   help='MSNN models of ms-atcnn: trained on the authors\' instantaneous '
+                        'labels at dG 10 %% (ji2024, the default) or the paper\'s '
+                        'interval-average ones (paper); the same as --option '
+                        'msnn_criterion=...')
 
 
 #: Label criteria of the shipped MSNN models (MODEL.md section 8.2).

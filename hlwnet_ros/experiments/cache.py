@@ -71,7 +71,8 @@ def _cached_file_digest(path: str, mtime_ns: int, size: int) -> str:
 def model_files(policy: str, policy_options: dict, scenario_name: str) -> list:
     """The shipped model files ``policy`` loads by default (globs; every file if unknown)."""
     atcnn = f'atcnn_{scenario_name}.npz'
-    criterion = policy_options.get('msnn_criterion', 'paper')
+    from hlwnet_ros.learning.msnn_labels import DEFAULT_CRITERION
+    criterion = policy_options.get('msnn_criterion', DEFAULT_CRITERION)
     return {'atcnn': [atcnn], 'atcnn-lr': [atcnn],
             'ms-atcnn': [atcnn, f'msnn_{criterion}_type[1-4].npz'],
             'rnn-atcnn': [atcnn, f'rnn_{scenario_name}.npz']}.get(policy, ['*.npz'])

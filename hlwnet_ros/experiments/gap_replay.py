@@ -19,7 +19,10 @@ made on step n's snapshot lands at n with ideal lag, MODEL.md §8.3-8.4).
   so labels are one matrix per criterion and dG.
 
 The recording runs ``lookahead`` steps past the run's end so a label near the end sees its
-whole window; throughput and the gap count the run's own steps only.
+whole window; throughput and the gap count the run's own steps only. GT is solved on the
+run's own steps only (no schedule reads it past the end). Besides the 2 s cap, the oracle
+has an *uncapped* variant (:func:`uncapped_window`): T up to the run's own length, the
+longest hold that can matter inside the run, for which the recording runs that far past.
 """
 
 from dataclasses import dataclass
@@ -34,8 +37,13 @@ from hlwnet_ros.learning import msnn_labels
 ORACLE_CRITERIA = ('paper', 'ji2024', 'network')
 #: Steps of one label window (T up to 2 s on the 10 ms grid); ji2024 also reads step t0+W.
 WINDOW = msnn_labels.grid_steps()
-#: Steps recorded past the run's end.
+#: Steps recorded past the run's end (for the capped labels).
 LOOKAHEAD = WINDOW + 1
+
+
+def uncapped_window(n_run: int) -> int:
+    """Label window of the uncapped oracle, steps: the run's own length (at least 2 s)."""
+    return max(WINDOW, n_run)
 
 
 @dataclass
@@ -67,27 +75,30 @@ class RunTrace:
         return self.rates.shape[0]
 
 
-def record_trace(cfg, seed: int, atcnn_model, with_gt: bool = True) -> RunTrace:
-    """Record trial ``seed`` of ``cfg`` (world + ATCNN/GT host series), ``LOOKAHEAD`` more steps.
+def record_trace(cfg, seed: int, atcnn_model, with_gt: bool = True,
+                 lookahead: int = LOOKAHEAD) -> RunTrace:
+    """Record trial ``seed`` of ``cfg`` (world + ATCNN/GT host series), ``lookahead`` more steps.
 
     Args:
         cfg: the run's :class:`~hlwnet_ros.engine.run_config.RunConfig` (its policy is not
             used; its scenario must use equal time shares and no handover interruption).
         seed: the trial seed (the world is the engine's for that seed).
         atcnn_model: an :class:`~hlwnet_ros.learning.atcnn_inference.AtcnnModel`.
-        with_gt: also solve GT at every step (the policy generator of the trial).
+        with_gt: also solve GT at every step of the run (the policy generator of the
+            trial); the rows past the run's end hold -1 (never read).
+        lookahead: steps recorded past the run's end (a label window W needs W + 1).
     """
     from hlwnet_ros.engine.world import World
     from hlwnet_ros.policies.game_theory import solve_gt
     sc = cfg.scenario
     check_replayable(sc)
     world, policy_rng = World.for_trial(cfg, seed)
-    n_total = cfg.n_steps + LOOKAHEAD
+    n_total = cfg.n_steps + lookahead
     n, a = cfg.ues, sc.n_aps
     out = RunTrace(np.empty((n_total, n, a)), np.empty((n_total, n, a)),
                    np.empty((n_total, n, 2)), np.empty((n_total, n, 2)),
                    np.array(world.rates_mbps, dtype=float), np.empty((n_total, n), np.int64),
-                   np.empty((n_total, n), np.int64) if with_gt else None, cfg.n_steps,
+                   np.full((n_total, n), -1, np.int64) if with_gt else None, cfg.n_steps,
                    sc.step_s)
     for s in range(n_total):
         if s:
@@ -95,7 +106,7 @@ def record_trace(cfg, seed: int, atcnn_model, with_gt: bool = True) -> RunTrace:
         out.capacity[s], out.sinr[s] = world.capacity_mbps, world.sinr_db
         out.positions[s], out.velocities[s] = world.positions, world.velocities
         out.atcnn[s] = atcnn_model.decide_all(world.sinr_db, world.rates_mbps)
-        if with_gt:
+        if with_gt and s < cfg.n_steps:
             out.gt[s] = solve_gt(world.capacity_mbps, world.sinr_db, world.rates_mbps,
                                  policy_rng, n_candidates=sc.gt_candidates,
                                  target_satisfaction=sc.gt_target_satisfaction,
@@ -221,8 +232,18 @@ def msnn_schedule(trace: RunTrace, msnn, ap_xy: np.ndarray, ap_types: np.ndarray
 def oracle_labels(trace: RunTrace, criterion: str, degradations, block: int = 50) -> dict:
     """``{dG: (n_run, N) label in steps}``: each UE's longest hold at each update step.
 
+    :func:`oracle_labels_windows` with the 2 s cap alone.
+    """
+    return oracle_labels_windows(trace, criterion, degradations, (WINDOW,), block)[WINDOW]
+
+
+def oracle_labels_windows(trace: RunTrace, criterion: str, degradations, windows,
+                          block: int = 50) -> dict:
+    """``{window: {dG: (n_run, N) label in steps}}``: the labels under each cap at once.
+
     The host held from t0 is ATCNN's at t0; labels follow :mod:`msnn_labels` (rule
-    ``max``, T on the 10 ms grid up to 2 s, the same comparisons and float tolerance):
+    ``max``, T on the 10 ms grid up to the window, 2 s = :data:`WINDOW` being the paper's
+    cap; the same comparisons and float tolerance):
 
     * ``paper``: only the target holds; everyone else follows ATCNN@10ms; the target's
       average throughput over [t0, t0 + T] against its ATCNN@10ms average;
@@ -232,19 +253,27 @@ def oracle_labels(trace: RunTrace, criterion: str, degradations, block: int = 50
       once); the target's average over [t0, t0 + T] against its ATCNN@10ms average.
 
     ``block`` reference instants are labelled together (one set of cumulative sums serves
-    every dG).
+    every dG and window; a label under a smaller window is the larger one's read on its
+    first steps). The recording must run ``max(windows) + 1`` steps past the run's end.
     """
     if criterion not in ORACLE_CRITERIA:
         raise ConfigError(f'oracle criterion must be one of {", ".join(ORACLE_CRITERIA)}; '
                           f'got {criterion!r}')
+    windows = sorted({int(w) for w in windows})
+    big = windows[-1]
+    if windows[0] < 1 or trace.capacity.shape[0] < trace.n_run + big + 1:
+        raise ConfigError(f'label windows {windows} need {big + 1} recorded steps past the '
+                          f'run; the trace has {trace.capacity.shape[0] - trace.n_run}')
     n, n_aps = trace.n_ues, trace.capacity.shape[2]
     ues = np.arange(n)[None, None, :]
     ideal_loads = ap_loads(trace.atcnn, n_aps)
     ideal = throughput(trace, trace.atcnn)
-    out = {dg: np.empty((trace.n_run, n), np.int64) for dg in degradations}
+    out = {w: {dg: np.empty((trace.n_run, n), np.int64) for dg in degradations}
+           for w in windows}
+    block = max(1, block * WINDOW // big)  # the same memory per block whatever the window
     for first in range(0, trace.n_run, block):
         t0 = np.arange(first, min(first + block, trace.n_run))
-        at = t0[:, None] + np.arange(WINDOW + 1)[None, :]              # (B, W + 1)
+        at = t0[:, None] + np.arange(big + 1)[None, :]                 # (B, W + 1)
         h0 = trace.atcnn[t0]                                           # (B, N)
         cap = trace.capacity[at[:, :, None], ues, h0[:, None, :]]      # (B, W + 1, N)
         if criterion == 'paper':
@@ -255,14 +284,17 @@ def oracle_labels(trace: RunTrace, criterion: str, degradations, block: int = 50
         held = np.minimum(cap / load, trace.rates)
         if criterion == 'ji2024':
             for dg in degradations:
-                out[dg][t0] = _first_drop(held, dg)
+                first_drop = _first_drop(held, dg)  # big where none
+                for w in windows:
+                    out[w][dg][t0] = np.minimum(first_drop, w)
         else:
-            held_sum = np.cumsum(held[:, :WINDOW], axis=1)
-            ideal_sum = np.cumsum(ideal[at[:, :WINDOW]], axis=1)
+            held_sum = np.cumsum(held[:, :big], axis=1)
+            ideal_sum = np.cumsum(ideal[at[:, :big]], axis=1)
             for dg in degradations:
                 ok = _meets(held_sum, ideal_sum, dg)
                 ok[:, 0] = True
-                out[dg][t0] = WINDOW - np.argmax(ok[:, ::-1], axis=1)  # last ok + 1
+                for w in windows:                                      # last ok + 1
+                    out[w][dg][t0] = w - np.argmax(ok[:, w - 1::-1], axis=1)
     return out
 
 
@@ -273,7 +305,7 @@ def _meets(value: np.ndarray, reference: np.ndarray, degradation: float) -> np.n
 
 
 def _first_drop(held: np.ndarray, degradation: float) -> np.ndarray:
-    """(B, N) ji2024 labels in steps from held throughputs (B, W + 1, N)."""
+    """(B, N) ji2024 labels in steps from held throughputs (B, W + 1, N) (W where none)."""
     bad = ~_meets(held[:, 2:], held[:, :1], degradation)
     first = np.where(bad.any(axis=1), bad.argmax(axis=1) + 2, -1)
-    return np.where(first > 0, first - 1, WINDOW)
+    return np.where(first > 0, first - 1, held.shape[1] - 1)

@@ -52,7 +52,8 @@ def decompose_run(job: tuple) -> dict:
     """Record one run and evaluate every schedule on it; a JSON-safe record.
 
     Returns ``ideal_mbps`` (ATCNN@10ms), ``gt_10ms_mbps``, ``frontier`` (one entry per
-    interval), ``oracle`` (per criterion, one entry per dG), ``msnn`` (per criterion) and
+    interval), ``oracle`` (per criterion, one entry per dG; the 2 s cap), ``oracle_uncapped``
+    (the same without the cap: T up to the run's length), ``msnn`` (per criterion) and
     ``bins`` (MSNN vs labels rows, :func:`label_rows`); every entry holds the network
     throughput with ATCNN and with GT hosts and the booked intervals' sum and count.
     """
@@ -63,7 +64,8 @@ def decompose_run(job: tuple) -> dict:
     limit_threads()
     start = time.process_time()
     atcnn, msnns = models(cfg, settings)
-    trace = replay.record_trace(cfg, seed, atcnn)
+    uncapped = replay.uncapped_window(cfg.n_steps)
+    trace = replay.record_trace(cfg, seed, atcnn, lookahead=uncapped + 1)
     n_run, n_ues = trace.n_run, trace.n_ues
     rec = {'seed': seed, 'ues': cfg.ues, 'speed_mps': cfg.speed_mps,
            'ideal_mbps': replay.network_mbps(trace, trace.atcnn),
@@ -82,11 +84,13 @@ def decompose_run(job: tuple) -> dict:
         n_run, n_ues, max(1, int(round(ms / 1000.0 / trace.step_s)))))
         for ms in settings['intervals_ms']]
     labels5 = {}
-    rec['oracle'] = {}
+    rec['oracle'], rec['oracle_uncapped'] = {}, {}
     for criterion in replay.ORACLE_CRITERIA:
-        labels = replay.oracle_labels(trace, criterion, settings['degradations'])
-        labels5[criterion] = labels[LABEL_DEGRADATION]
-        rec['oracle'][criterion] = [evaluate(replay.label_schedule(labels[dg]))
+        labels = replay.oracle_labels_windows(trace, criterion, settings['degradations'],
+                                              (replay.WINDOW, uncapped))
+        labels5[criterion] = labels[replay.WINDOW][LABEL_DEGRADATION]
+        for name, window in (('oracle', replay.WINDOW), ('oracle_uncapped', uncapped)):
+            rec[name][criterion] = [evaluate(replay.label_schedule(labels[window][dg]))
                                     for dg in settings['degradations']]
     ap_xy, types = ap_positions(cfg.scenario)[:, :2], ap_types(cfg.scenario)
     rec['msnn'], rec['bins'] = {}, {}

@@ -1,12 +1,13 @@
 """``intervals``: MS-ATCNN's average update interval vs the average speed (paper Table III).
 
 The mean of every interval the MSNNs produced in the runs (N_u = 50, v = 1..5 m/s, no
-runtime), for both label criteria the MSNNs were trained on: ``MS-ATCNN`` (the paper's
-interval-average criterion, the default models) and ``MS-ATCNN (ji2024 labels)`` (the
-authors' instantaneous criterion). ``ci95`` is over the trials' own mean intervals. The
-paper's table comes from the authors' MSNNs, trained on ji2024-criterion labels, and is the
-mean MSNN output at t = 0 (get_Average_UTI.py); the series ``... (mean at t = 0)`` measure
-that definition too (one-step runs), so the two definitions can be told apart.
+runtime), for both label criteria the MSNNs were trained on: ``MS-ATCNN`` (the default
+models: the authors' instantaneous ``ji2024`` criterion at dG = 10 %, issue 13) and
+``MS-ATCNN (paper labels)`` (the paper's interval-average criterion, dG = 5 %). ``ci95`` is
+over the trials' own mean intervals. The paper's table comes from the authors' MSNNs,
+trained on ji2024-criterion labels, and is the mean MSNN output at t = 0
+(get_Average_UTI.py); the series ``... (mean at t = 0)`` measure that definition too
+(one-step runs), so the two definitions can be told apart.
 """
 
 from dataclasses import dataclass
@@ -19,9 +20,9 @@ from hlwnet_ros.experiments.runner import ExperimentConfig, Point
 NAME = 'intervals'
 TITLE = 'Average update interval of MS-ATCNN (N_u = 50)'
 PLOT = PlotSpec(TITLE, 'average speed (m/s)', 'mean update interval (ms)')
-#: Series name -> policy options ({} = the default ``paper`` criterion, shared with the
-#: MS-ATCNN points of ``update-schemes`` through the trial cache).
-CRITERIA = {'MS-ATCNN': {}, 'MS-ATCNN (ji2024 labels)': {'msnn_criterion': 'ji2024'}}
+#: Series name -> policy options ({} = the default criterion, shared with the MS-ATCNN
+#: points of ``update-schemes`` through the trial cache).
+CRITERIA = {'MS-ATCNN': {}, 'MS-ATCNN (paper labels)': {'msnn_criterion': 'paper'}}
 #: The authors' definition of the same number: the mean MSNN output at t = 0 over random
 #: draws (one-step runs record only the first interval of every UE).
 AT_T0 = ' (mean at t = 0)'

@@ -41,7 +41,7 @@ PAPER = {
     'gap-cdf': {},
     'intervals': {
         'MS-ATCNN': _at(SPEEDS, dict(zip(SPEEDS, TABLE_III_MS))),
-        'MS-ATCNN (ji2024 labels)': _at(SPEEDS, dict(zip(SPEEDS, TABLE_III_MS))),
+        'MS-ATCNN (paper labels)': _at(SPEEDS, dict(zip(SPEEDS, TABLE_III_MS))),
     },
     'robustness': {},
     'runtime': {

@@ -66,7 +66,7 @@ def load_models(cfg: Config) -> dict:
     sc = cfg.load_scenario()
     out = {}
     for name, load in (('ATCNN', lambda: AtcnnModel.load(None, sc)),
-                       ('MSNN', lambda: MsnnSet.load('paper', scenario=sc))):
+                       ('MSNN', lambda: MsnnSet.load(scenario=sc))):
         try:
             out[name] = load()
         except ModelFileError:

@@ -141,13 +141,19 @@ class MsnnSet:
         self._by_type = [self.models.get(t) for t in range(max(AP_TYPES) + 1)]
 
     @classmethod
-    def load(cls, criterion: str = 'paper', models_dir=None, scenario=None) -> 'MsnnSet':
+    def load(cls, criterion: str = None, models_dir=None, scenario=None) -> 'MsnnSet':
         """Load ``msnn_{criterion}_type{1..4}.npz`` from ``models_dir`` (default: shipped).
+
+        ``criterion`` None = the shipped default
+        (:data:`~hlwnet_ros.learning.msnn_labels.DEFAULT_CRITERION`).
 
         Raises:
             ModelFileError: a file is missing, corrupt, of another kind or scenario, or
                 holds another criterion, AP type or input set.
         """
+        if criterion is None:
+            from hlwnet_ros.learning.msnn_labels import DEFAULT_CRITERION
+            criterion = DEFAULT_CRITERION
         folder = Path(models_dir) if models_dir is not None else MODELS_DIR
         models = {}
         for ap_type in AP_TYPES:

@@ -28,6 +28,10 @@ MAX_INTERVAL_S = 2.0
 MIN_INTERVAL_S = 0.01
 #: Criterion names.
 CRITERIA = ('paper', 'ji2024')
+#: Criterion of the shipped default MSNNs (``msnn_criterion`` when not given): ``ji2024``
+#: labels at dG = 10 %, the candidate the gap decomposition's oracle ranks best on Table III
+#: and Fig. 5 together (issue 13; REPRODUCTION.md, "What this simulator reproduces").
+DEFAULT_CRITERION = 'ji2024'
 #: Relative tolerance of the throughput comparisons (float noise on equal arms).
 _REL_TOL = 1e-9
 

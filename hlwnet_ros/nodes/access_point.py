@@ -214,11 +214,13 @@ class AccessPoint(GraphNodeMixin, Node):
         """This AP type's MSNN (loaded once); with ``strict=False`` ``None`` if it fails."""
         if self._msnn is None and self._msnn_error is None:
             from hlwnet_ros.errors import ModelFileError
+            from hlwnet_ros.learning.msnn_labels import DEFAULT_CRITERION
             from hlwnet_ros.nodes.msnn_numpy import PyMsnn
             options = self.params.policy_options
             try:
-                self._msnn = PyMsnn.load(options.get('msnn_criterion', 'paper'), self.ap_type,
-                                         options.get('msnn_models'), self.params.scenario)
+                self._msnn = PyMsnn.load(options.get('msnn_criterion', DEFAULT_CRITERION),
+                                         self.ap_type, options.get('msnn_models'),
+                                         self.params.scenario)
             except ModelFileError as exc:
                 if strict:
                     raise

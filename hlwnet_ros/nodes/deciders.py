@@ -158,8 +158,8 @@ class MsAtcnnDecider(_AtcnnHost, Decider):
 
     def __init__(self, params):
         super().__init__(params)
-        from hlwnet_ros.learning.msnn_labels import CRITERIA
-        criterion = params.policy_options.get('msnn_criterion', 'paper')
+        from hlwnet_ros.learning.msnn_labels import CRITERIA, DEFAULT_CRITERION
+        criterion = params.policy_options.get('msnn_criterion', DEFAULT_CRITERION)
         if criterion not in CRITERIA:
             raise ConfigError(f'--msnn-criterion must be one of {" | ".join(CRITERIA)}; '
                               f'got {criterion!r}')

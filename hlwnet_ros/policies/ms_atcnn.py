@@ -23,9 +23,10 @@ on one BLAS thread) and the MSNN in plain floats (:meth:`MsnnSet.interval_s`). M
 have one or two due UEs, and a process's first numba call costs about 0.5 s, more than all
 the decisions of a 10 s, 50-UE run together (MODEL.md §8.4 speeds; ``hlwnet bench engine``).
 
-Options (``PolicyContext.options``): ``msnn_criterion`` = ``paper`` (default) | ``ji2024``
-(which shipped MSNNs), ``msnn_models`` (folder of ``msnn_*.npz``, default the shipped one),
-``atcnn_model`` (ATCNN file, default the shipped one of the scenario).
+Options (``PolicyContext.options``): ``msnn_criterion`` = ``ji2024`` (default,
+:data:`~hlwnet_ros.learning.msnn_labels.DEFAULT_CRITERION`) | ``paper`` (which shipped
+MSNNs), ``msnn_models`` (folder of ``msnn_*.npz``, default the shipped one), ``atcnn_model``
+(ATCNN file, default the shipped one of the scenario).
 """
 
 import math
@@ -39,7 +40,7 @@ from hlwnet_ros.learning.blas_threads import OneBlasThread
 from hlwnet_ros.learning.msnn_features import movement_angle_one
 from hlwnet_ros.learning.model_files import MODELS_DIR, shipped_model_path
 from hlwnet_ros.learning.msnn_inference import AP_TYPES, MsnnSet, model_name
-from hlwnet_ros.learning.msnn_labels import CRITERIA
+from hlwnet_ros.learning.msnn_labels import CRITERIA, DEFAULT_CRITERION
 from hlwnet_ros.physics.geometry import ap_positions, ap_types
 from hlwnet_ros.policies.base import Decision, Observation, Policy, PolicyContext
 
@@ -66,7 +67,7 @@ class MsAtcnnPolicy(Policy):
             msnn: an :class:`MsnnSet` instead of loading the criterion's files.
         """
         super().__init__(ctx)
-        criterion = ctx.options.get('msnn_criterion', 'paper')
+        criterion = ctx.options.get('msnn_criterion', DEFAULT_CRITERION)
         if criterion not in CRITERIA:
             raise ConfigError(f'--msnn-criterion must be one of {" | ".join(CRITERIA)}; '
                               f'got {criterion!r}')
