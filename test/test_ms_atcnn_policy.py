@@ -142,7 +142,8 @@ def test_bad_criterion_is_a_config_error():
 def test_missing_msnn_models_name_the_file(tmp_path):
     ctx = PolicyContext(scenario=SC, n_ues=2, rng=np.random.default_rng(0),
                         options={'msnn_models': str(tmp_path)})
-    with pytest.raises(ModelFileError, match='msnn_paper_type1.npz'):
+    from hlwnet_ros.learning.msnn_labels import DEFAULT_CRITERION
+    with pytest.raises(ModelFileError, match=f'msnn_{DEFAULT_CRITERION}_type1.npz'):
         MsAtcnnPolicy(ctx, atcnn=ScriptedAtcnn({0: [0]}))
 
 
