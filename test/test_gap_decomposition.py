@@ -44,7 +44,11 @@ def test_the_chain_adds_up_to_the_measured_gap(quick):
 def test_oracle_curves_ranking_and_label_rows(quick):
     _, _, doc, _ = quick
     scores = [r['c'] for r in doc['ranking'] if r['c'] is not None]
-    assert scores == sorted(scores) and len(doc['ranking']) == 3 * 4
+    # criteria x candidate dG x {2 s cap, none}
+    assert scores == sorted(scores) and len(doc['ranking']) == 3 * 4 * 2
+    assert {r['cap_s'] for r in doc['ranking']} == {gd.CAP_S, None}
+    for criterion, curves in doc['oracle_uncapped'].items():
+        assert all(len(curve) == len(gd.DEGRADATIONS) for curve in curves.values())
     for criterion, curves in doc['oracle'].items():
         for v, curve in curves.items():
             assert len(curve) == len(gd.DEGRADATIONS), (criterion, v)

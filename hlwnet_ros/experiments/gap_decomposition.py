@@ -56,8 +56,10 @@ PLOT = PlotSpec(TITLE, 'mean update interval (ms)', 'gap to ATCNN@10ms (%)', kin
 INTERVALS_MS = (10, 50, 100, 200, 300, 450, 700, 1000, 2000)
 #: The issue's tolerances dG (the candidates of the ranking).
 CANDIDATE_DEGRADATIONS = (0.01, 0.02, 0.05, 0.1)
-#: Swept tolerances: the candidates plus three that extend the curves' interval range.
-DEGRADATIONS = (0.0, 0.005) + CANDIDATE_DEGRADATIONS + (0.2,)
+#: Swept tolerances: the candidates plus five that extend the curves' interval range (the
+#: ji2024 MSNN's mean interval lies above its own oracle's at dG 10 %; the chain reads the
+#: oracle there).
+DEGRADATIONS = (0.0, 0.005) + CANDIDATE_DEGRADATIONS + (0.2, 0.3, 0.5)
 #: The shipped MSNN criteria.
 MSNN_CRITERIA = ('paper', 'ji2024')
 #: Speed bins of the MSNN-vs-labels table, m/s (UE speeds are 0.1 .. 10 m/s).
@@ -146,7 +148,7 @@ def run(cfg: Config, runner) -> dict:
     ch = chain[default]
     if ch is not None:
         claims.append(claim_row(f'chain at {ch["speed_mps"]:g} m/s: sum of the parts minus '
-                                'the measured gap, absolute (pp)', None, ch['closure_pp'],
+                                'the measured gap, absolute (pp)', None, ch.get('closure_pp'),
                                 ('<=', CHAIN_TOLERANCE_PP)))
     fidelity = _fidelity(runs)
     return document(NAME, TITLE, cfg.to_dict(), series, {}, claims,

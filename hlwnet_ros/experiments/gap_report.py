@@ -93,7 +93,7 @@ def markdown(doc: dict) -> str:
     lines += ['', 'Gap % with ATCNN hosts (with GT hosts in brackets).', '',
               '## Oracle intervals', '',
               'Mean interval ms / gap % (ATCNN host) / gap % (GT host, same updates) per '
-              'criterion and dG; dG 0, 0.5 % and 20 % only extend the curves.', '',
+              'criterion and dG; dG 0, 0.5 %, 20 %, 30 % and 50 % only extend the curves.', '',
               '| criterion | dG | ' + ' | '.join(f'{v} m/s' for v in speeds) + ' |',
               '|---|---|' + '---|' * len(speeds)]
     for c, curves in doc['oracle'].items():
