@@ -34,7 +34,7 @@ def add_parser(subparsers):
                    help='update interval of a network-centric policy, seconds (required for '
                         'sss, gt, atcnn; rejected for user-centric policies)')
     p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
-                   dest='options', help='policy option, e.g. msnn_criterion=ji2024 '
+                   dest='options', help='policy option, e.g. msnn_criterion=paper '
                    '(repeatable)')
     add_msnn_criterion_flag(p)
     p.add_argument('--ues', type=int, default=50, help='number of UEs, 1..500 (default: 50)')
