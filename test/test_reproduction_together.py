@@ -47,7 +47,8 @@ def test_section_reports_each_gate_with_the_oracle_beside_it():
     assert "the oracle's best c = 1.43" in text  # no candidate reaches c <= 1
     # the shipped row: c = max(0.1 / 0.25, 6 / 5) = 1.2
     assert '| 0.10 | 6.00 | 1.020 | 1.20 |' in text
-    assert '| 5 | 443 | 7.0 | 8.0 | 10.0 |' in text  # ceiling, frontier, measured at 5 m/s
+    # ceiling, frontier at Table III's interval; none read at 75 % (no curves); measured
+    assert '| 5 | 443 | 7.0 | 8.0 | - | 10.0 |' in text
 
 
 def test_section_says_what_is_not_measured():

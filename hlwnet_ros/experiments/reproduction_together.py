@@ -106,9 +106,9 @@ def section(docs: dict) -> list:
              '(`make models`; the candidate with the smallest c in the oracle\'s ranking '
              'below, before any training). c = max(largest |interval / Table III - 1| / 25 % '
              'over v = 1..5 m/s, mean gap / 5 %); c <= 1 meets Table III and Fig. 5 together. '
-             'Intervals: `intervals` (in-run mean, 50 UEs); mean gap: `gap-cdf` (its 200 '
-             'runs); Fig. 9: `update-schemes` (MS-ATCNN / ATCNN@Aver at 5 m/s, gate >= 1.05).',
-             '']
+             'Intervals: `intervals` (in-run mean, 50 UEs); mean gap: `gap-cdf` (its '
+             f'{((gap or {}).get("gap_stats") or {}).get("runs", "-")} runs); Fig. 9: '
+             '`update-schemes` (MS-ATCNN / ATCNN@Aver at 5 m/s, gate >= 1.05).', '']
     rows = [_engine_row(f'MS-ATCNN, shipped default (`{crit}`, dG {dg_text})', 'MS-ATCNN',
                         gap, schemes, intervals)]
     other = 'paper' if crit != 'paper' else 'ji2024'
@@ -163,29 +163,54 @@ def _gates(row, own, decomposition, gap_doc, schemes_doc) -> list:
                if ok is None]
     best = min((r['c'] for r in decomposition.get('ranking', []) if r.get('c') is not None),
                default=None)
-    out.append(f'- Together, with the shipped default: {", ".join(together) or "none"} of '
-               'Table III, Fig. 5 and Fig. 9' + (f' (not measured: {", ".join(missing)})'
-                                                 if missing else '') + '; c = '
+    out.append('- Together, with the shipped default, of Table III, Fig. 5 and Fig. 9 it '
+               f'meets: {", ".join(together) or "none"}'
+               + (f' (not measured: {", ".join(missing)})' if missing else '') + '; its c = '
                f'{_f(row["c"], 2)}. '
                + ('' if best is None else
-                  (f'No interval model of the ranking reaches c <= 1 in this physics (the '
-                   f'oracle\'s best c = {best:.2f}): Table III and Fig. 5 cannot both be met '
-                   'here.' if best > 1 else f'The oracle\'s best c = {best:.2f} <= 1.')))
+                  (f'None of the ranked oracle candidates reaches c <= 1 in this physics (the '
+                   f'oracle\'s best c = {best:.2f}).' if best > 1
+                   else f'The oracle\'s best c = {best:.2f} <= 1.')))
     return out + ['']
+
+
+def _best_read(decomposition, v, interval_ms):
+    """Smallest gap of the capped oracle curves and the frontier at ``interval_ms`` (or None)."""
+    from hlwnet_ros.experiments.gap_decomposition import read_curve
+    curves = [c[v] for c in (decomposition.get('oracle') or {}).values() if v in c]
+    curves += [decomposition['frontier'][v]] if v in (decomposition.get('frontier') or {}) else []
+    reads = [g for g in (read_curve(c, interval_ms) for c in curves) if g is not None]
+    return min(reads) if reads else None
 
 
 def _ceiling(decomposition, gap_by_speed) -> list:
     ceiling = decomposition.get('ceiling') or {}
     if not ceiling:
         return ['The ceiling: not measured (no `gap-decomposition.json`).', '']
+    short = 1.0 - paper.INTERVAL_TOLERANCE
+    per_speed = (decomposition.get('population') or {}).get('per_speed') or {}
     lines = ['The ceiling, measured (`gap-decomposition`, figure `results/gap-decomposition.png`'
              ', tables in `results/gap-decomposition.md`): the smallest gap any per-UE '
              'interval model (2 s cap) has at Table III\'s mean interval, read on the oracle '
              'curves, beside ATCNN at that fixed interval and the shipped MSNN\'s measured gap '
              '(`gap-cdf`, per v):', '',
-             '| v (m/s) | Table III ms | ceiling gap % (best criterion) | ATCNN at that fixed '
-             'interval, gap % | shipped MS-ATCNN gap % |', '|---|---|---|---|---|']
+             f'| v (m/s) | Table III ms | ceiling gap % (best criterion) | ATCNN at that fixed '
+             f'interval, gap % | best oracle or frontier gap % at {100 * short:g} % of Table III '
+             '| shipped MS-ATCNN gap % |', '|---|---|---|---|---|---|']
+    weighted, runs = 0.0, 0
     for v, c in ceiling.items():
-        lines.append(f'| {v} | {c.get("table_iii_ms") or "-"} | {_f(c.get("best"))} | '
-                     f'{_f(c.get("frontier"))} | {_f(gap_by_speed.get(float(v)))} |')
+        target = c.get('table_iii_ms')
+        low = _best_read(decomposition, v, short * target) if target else None
+        if low is not None and per_speed.get(v):
+            weighted, runs = weighted + low * per_speed[v], runs + per_speed[v]
+        lines.append(f'| {v} | {target or "-"} | {_f(c.get("best"))} | '
+                     f'{_f(c.get("frontier"))} | {_f(low)} | '
+                     f'{_f(gap_by_speed.get(float(v)))} |')
+    if runs:
+        lines += ['', f'At {100 * short:g} % of Table III\'s intervals (the shortest the Table '
+                  'III gate allows), the best of the oracle curves and the frontier averages '
+                  f'{weighted / runs:.1f} % over this population\'s runs (Fig. 5\'s gate: 5 %): '
+                  + ('no schedule on these curves meets Table III and Fig. 5 together.'
+                     if weighted / runs > GAP_GATE_PCT else
+                     'a schedule on these curves could meet both.')]
     return lines + ['']
