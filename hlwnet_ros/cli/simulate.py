@@ -34,7 +34,7 @@ def add_parser(subparsers):
                    help='update interval of a network-centric policy, seconds (required for '
                         'sss, gt, atcnn; rejected for user-centric policies)')
     p.add_argument('--option', action='append', default=[], metavar='KEY=VALUE',
-                   dest='options', help='policy option, e.g. msnn_criterion=ji2024 '
+                   dest='options', help='policy option, e.g. msnn_criterion=paper '
                    '(repeatable)')
     add_msnn_criterion_flag(p)
     p.add_argument('--ues', type=int, default=50, help='number of UEs, 1..500 (default: 50)')
@@ -62,9 +62,10 @@ def add_parser(subparsers):
 def add_msnn_criterion_flag(p) -> None:
     """``--msnn-criterion``: which shipped MSNN labels ``ms-atcnn`` uses (shared with ``run``)."""
     p.add_argument('--msnn-criterion', choices=MSNN_CRITERIA, default=None,
-                   help='MSNN models of ms-atcnn: trained on the paper\'s interval-average '
-                        'labels (paper, the default) or the authors\' instantaneous ones '
-                        '(ji2024); the same as --option msnn_criterion=...')
+                   help='MSNN models of ms-atcnn: trained on the authors\' instantaneous '
+                        'labels at dG 10 %% (ji2024, the default) or the paper\'s '
+                        'interval-average ones (paper); the same as --option '
+                        'msnn_criterion=...')
 
 
 #: Label criteria of the shipped MSNN models (MODEL.md section 8.2).
