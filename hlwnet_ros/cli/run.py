@@ -117,6 +117,14 @@ def add_parser(subparsers):
                    help='serve the run live over Foxglove\'s WebSocket protocol (Foxglove, '
                         f'Lichtblick: Open connection); default {DEFAULT_FOXGLOVE}, loopback '
                         'unless HOST says otherwise')
+    p.add_argument('--domain', default=None, metavar='ID|auto',
+                   help='ROS domain id of the graph (default: $ROS_DOMAIN_ID or 0); auto = '
+                        'the first id no DDS participant on this host uses. A domain where '
+                        'another graph is live is refused (exit 2)')
+    p.add_argument('--allow-writer', action='append', default=[], metavar='NODE',
+                   help='a node of yours that publishes into the graph (it reads the run id '
+                        'from /hlwnet/topology); any other writer of a graph topic stops '
+                        'the run (exit 3)')
     p.add_argument('--quiet', action='store_true', help='print nothing but errors')
     p.set_defaults(func=run)
 
@@ -164,7 +172,34 @@ def options_from(args):
                       signalling_delay_s=delay, signalling_jitter_s=jitter,
                       discovery_timeout_s=args.discovery_timeout,
                       step_timeout_s=args.step_timeout, run_timeout_s=args.run_timeout,
-                      markers=markers, foxglove=foxglove)
+                      markers=markers, foxglove=foxglove,
+                      allow_writers=tuple(_check_writers(getattr(args, 'allow_writer', []))))
+
+
+def _check_writers(names) -> list:
+    from hlwnet_ros.middleware.names import check_node_name
+    return [check_node_name(name) for name in names]
+
+
+def apply_domain(value, log=print) -> None:
+    """``--domain``: set ``ROS_DOMAIN_ID`` for this run (``auto``: a free one)."""
+    import os
+    from hlwnet_ros.errors import ConfigError
+    if value is None:
+        return
+    if value == 'auto':
+        from hlwnet_ros.graph.domain_guard import free_domain
+        domain = free_domain()
+        log(f'--domain auto: ROS domain {domain}')
+    else:
+        try:
+            domain = int(value)
+        except ValueError:
+            raise ConfigError(f'--domain must be an integer in [0, 232] or auto; got '
+                              f'{value!r}') from None
+        if not 0 <= domain <= 232:
+            raise ConfigError(f'--domain must be an integer in [0, 232] or auto; got {domain}')
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
 
 
 def run(args) -> int:
@@ -174,6 +209,7 @@ def run(args) -> int:
     opts = options_from(args)
     cfg = build_config(args)
     log = (lambda *a, **k: None) if args.quiet else (lambda text: print(text, flush=True))
+    apply_domain(getattr(args, 'domain', None), log)
     outcome = run_graph(cfg, opts, log=log)
     if not args.quiet and outcome.summary is not None:
         print(format_table(outcome))

@@ -89,7 +89,7 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
                _pub(T.UES_DONE), _sub(T.STEP_DONE), _sub(T.FEEDBACK)]
         out += [_pub(T.channel_state(k), T.CHANNEL_STATE_QOS, T.CHANNEL_STATE_TYPE)
                 for k in range(shape.n_ues)]
-        out += [_sub(T.ap_state(a), T.AP_STATE_QOS, T.AP_STATE_TYPE)
+        out += [_sub(T.ap_state(a), T.AP_STATE_READER_QOS, T.AP_STATE_TYPE)
                 for a in range(shape.n_aps)]
         return out + ([_sub(T.ASSIGNMENT)] if shape.controlled else [])
     if node.startswith('ap_'):
@@ -104,7 +104,7 @@ def node_endpoints(node: str, shape: GraphShape) -> list:
     if node.startswith('ue_'):
         k = int(node[3:])
         out = [_pub(T.FEEDBACK), _pub(T.HANDOVER_EVENTS), _pub(T.STEP_DONE),
-               _sub(T.channel_state(k), T.CHANNEL_STATE_QOS, T.CHANNEL_STATE_TYPE)]
+               _sub(T.channel_state(k), T.CHANNEL_STATE_READER_QOS, T.CHANNEL_STATE_TYPE)]
         out += [_sub(T.SNAPSHOT)] if shape.agents_need_snapshot else []
         out += [_sub(T.ASSIGNMENT)] if shape.controlled else []
         out += [_sub(T.FEEDBACK)] if shape.agents_read_feedback else []

@@ -63,6 +63,10 @@ class RunOptions:
     """More shared parameters (e.g. ``service_timeout_s``)."""
     adjust_processes: Optional[object] = None
     """``callback(processes)`` before they start (tests replace a node's command)."""
+    run_id: Optional[int] = None
+    """The run id every node stamps and checks (default: drawn at random)."""
+    allow_writers: tuple = ()
+    """Node names outside the graph allowed to write its topics (``--allow-writer``)."""
     on_discovered: Optional[object] = None
     """``callback(probe_node)`` run once the graph is discovered (the conformance checks);
     the probe keeps spinning until the run ends, so its subscriptions see the run."""
@@ -87,7 +91,7 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
                                 mode=opts.mode, rtf=float(opts.rtf),
                                 signalling_delay_s=float(opts.signalling_delay_s),
                                 signalling_jitter_s=float(opts.signalling_jitter_s),
-                                expect_visualizer=bool(opts.markers),
+                                expect_visualizer=bool(opts.markers), run_id=opts.run_id,
                                 **_foxglove_params(opts), **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
@@ -158,14 +162,22 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     procs = plan_processes(cfg, opts, params_file, log_dir)  # nothing started or written
     from hlwnet_ros.graph.capacity import check_capacity  # refused before anything is written
     check_capacity([p.executable for p in procs], mw.backend_name())
+    from hlwnet_ros.graph.domain_guard import refuse_if_live
+    from hlwnet_ros.middleware.discovery_config import domain_id
+    probes = []  # made only when the domain is in use; it is the run's probe then
+    refuse_if_live(domain_id(), lambda: probes.append(mw.Node(PROBE_NODE, argv=[])) or
+                   probes[0])
     from hlwnet_ros.output_folder import claim_run_folder
     claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)
+    if opts.run_id is None:
+        from hlwnet_ros.nodes.run_params import new_run_id
+        opts.run_id = new_run_id()
     write_params(cfg, opts, params_file)
     _warm_map(cfg)
     if on_rclpy:
         _ros_environment(procs, out)
-    probe = mw.Node(PROBE_NODE, argv=[])
+    probe = probes[0] if probes else mw.Node(PROBE_NODE, argv=[])
     if opts.adjust_processes is not None:
         opts.adjust_processes(procs)
     timings = {}
@@ -278,11 +290,18 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     deadline = time.monotonic() + limit
     last_rss = 0.0
     sim = next((p for p in procs if p.name == topics.SIM_NODE), None)
+    from hlwnet_ros.graph.writer_watch import WriterWatch
+    watch = WriterWatch(probe, cfg.ues, cfg.scenario.n_aps,
+                        tuple(opts.allow_writers) + (PROBE_NODE,))
     while any(p.alive for p in procs if p.name in finishers):
         if sim is not None and sim.returncode not in (None, 0):
             timings['sim_lost'] = sim.returncode  # nothing steps on: stop at once
             return None
         timings['cpu_at_end'] = _cpu(procs)  # the last reading while everyone lived
+        foreign = watch.poll()
+        if foreign:  # forged input would steer the run from here on: stop it
+            timings['foreign_writers'] = watch.describe(foreign)
+            return None
         if time.monotonic() > deadline:
             return f'the run did not finish within {limit:g} s'
         if time.monotonic() - last_rss > 1.0:
@@ -338,10 +357,13 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
         summary = simulator_lost.incomplete_summary(cfg, reason,
                                                     simulator_lost.bag_counts(out))
         graph['nodes_lost'] = [topics.SIM_NODE]
+    if 'foreign_writers' in timings and not problem:
+        return RunOutcome(EXIT_DEGRADED, summary, timings['foreign_writers'], procs)
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'
         return RunOutcome(EXIT_FAILED, summary, message, procs)
     summary.setdefault('graph', {}).update(graph)
+    summary.setdefault('dropped', {})[topics.SIM_NODE] = (sim or {}).get('dropped')
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     complete = summary['graph'].get('complete', False)
     # a node we stopped (SIGINT, then SIGTERM / SIGKILL if slow) ran to the end whatever

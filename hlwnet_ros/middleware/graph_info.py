@@ -165,7 +165,8 @@ class GraphCache:
             # one shared endpoint (a process's /clock reader) may serve several nodes
             for name, namespace in self._owner.get(gid) or unknown:
                 out.append({'node_name': name, 'node_namespace': namespace,
-                            'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos)})
+                            'topic_type': _ros_type(dds_type), 'qos': ros_qos(endpoint_qos),
+                            'endpoint_gid': gid})
         return out
 
 

@@ -235,6 +235,10 @@ class AccessPoint(GraphNodeMixin, Node):
             self._snapshots[int(msg.step)] = msg
             self._try_publish()
 
+    def step_window(self, topic: str):
+        """Lockstep: the step this AP allocates next (or the one after)."""
+        return self.next_step, self.next_step + 1
+
     def on_ues_done(self, msg) -> None:
         """Every UE has finished step ``msg.step`` (realtime: it began): allocate, publish."""
         if msg.role != msg.ROLE_SIMULATOR:

@@ -1,6 +1,9 @@
 """What every graph node shares: message classes, sim-time stamps, the topology check.
 
 :class:`GraphNodeMixin` is mixed into each node class next to the middleware ``Node``.
+It also stamps the run's ``run_id`` on everything the node publishes, requests or answers,
+and puts :class:`~.sender_checks.SenderChecks` in front of every subscription and service
+callback (samples of another run, replayed or out of step are dropped and counted).
 Stamps are taken from the step (``step * step_s``), not from the node's clock: in lockstep
 a ``/clock`` message (best effort) may arrive after the step's data, and the stamp must not
 depend on that race. The clock still follows ``/clock`` with ``use_sim_time:=true``.
@@ -11,6 +14,7 @@ from hlwnet_ros.middleware import get_message_type, get_service_type
 from hlwnet_ros.middleware.names import UNKNOWN_NODE, endpoint_node_name  # noqa: F401
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import stamp
+from hlwnet_ros.nodes.sender_checks import SenderChecks
 
 ONE_SHOT_MIN_S = 1e-6
 """Shortest one-shot wait: a time already past fires after one pass of the loop."""
@@ -40,6 +44,78 @@ class GraphNodeMixin:
         self.params = params
         self._time_type = get_message_type('builtin_interfaces/msg/Time')
         self._fatal = None
+        self.run_id = params.run_id
+        # realtime nodes work on the newest sample: only lockstep has a step window
+        self.checks = SenderChecks(params.run_id, params.n_steps, self.get_logger(),
+                                   None if params.realtime else self.step_window)
+
+    def step_window(self, topic: str):
+        """``(lo, hi)``: the steps this node accepts on ``topic`` now (``None`` = any).
+
+        Lockstep nodes override it with the step they work on (and the next).
+        """
+        return None
+
+    # --- the run id out, the checks in -----------------------------------------------------
+    def create_publisher(self, msg_type, topic, qos):
+        """The backend's publisher; each message also gets this run's ``run_id``."""
+        pub = super().create_publisher(msg_type, topic, qos)
+        run_id, publish = getattr(self, 'run_id', 0), pub.publish
+
+        def stamped(msg):
+            if hasattr(msg, 'run_id'):
+                msg.run_id = run_id
+            publish(msg)
+        pub.publish = stamped
+        return pub
+
+    def create_subscription(self, msg_type, topic, callback, qos, *, validate=None,
+                            raw=False):
+        """The backend's subscription behind this node's :class:`SenderChecks`."""
+        checks = getattr(self, 'checks', None)
+        if checks is None:
+            return super().create_subscription(msg_type, topic, callback, qos,
+                                               validate=validate, raw=raw)
+        if raw:
+            accept = checks.raw_filter(topic, msg_type)
+            if accept is not None:
+                inner = callback
+
+                def callback(data):
+                    if accept(data):
+                        inner(data)
+        else:
+            validate = checks.validator(topic, validate)
+        return super().create_subscription(msg_type, topic, callback, qos, validate=validate,
+                                           raw=raw)
+
+    def create_service(self, srv_type, srv_name, callback):
+        """The backend's service; a request of another run gets an empty (refusing) reply."""
+        run_id = getattr(self, 'run_id', 0)
+        checks = getattr(self, 'checks', None)
+
+        def checked(request, response):
+            theirs = getattr(request, 'run_id', run_id)
+            if theirs == run_id:
+                response = callback(request, response)
+            elif checks is not None:
+                checks._drop('run_id', srv_name, f'request of run {theirs:#x}')
+            if hasattr(response, 'run_id'):
+                response.run_id = run_id
+            return response
+        return super().create_service(srv_type, srv_name, checked)
+
+    def create_client(self, srv_type, srv_name):
+        """The backend's client; each request also gets this run's ``run_id``."""
+        client = super().create_client(srv_type, srv_name)
+        run_id, call = getattr(self, 'run_id', 0), client.call_async
+
+        def stamped(request):
+            if hasattr(request, 'run_id'):
+                request.run_id = run_id
+            return call(request)
+        client.call_async = stamped
+        return client
 
     def subscribe_topology(self) -> None:
         """Check the simulator's topology against this node's scenario when it arrives."""

@@ -198,9 +198,17 @@ def decode(msg_type, data, logger, *, n_ues=None, n_aps=None):
     return msg
 
 
-#: Offset of ``uint64 step`` in the CDR of every message that starts ``uint64 seq``,
-#: ``builtin_interfaces/Time stamp``, ``uint64 step``: 4 (encapsulation) + 8 + 8.
-STEP_OFFSET = 20
+#: Offsets in the CDR of every message that starts ``uint64 seq``, ``uint64 run_id``,
+#: ``builtin_interfaces/Time stamp``, ``uint64 step``: 4 (encapsulation) + 8 + 8 + 8.
+SEQ_OFFSET = 4
+RUN_ID_OFFSET = 12
+STEP_OFFSET = 28
+
+
+def _raw_u64(data, offset: int) -> int:
+    if len(data) < offset + 8:
+        return -1
+    return int.from_bytes(bytes(data[offset:offset + 8]), 'little')
 
 
 def raw_step(data) -> int:
@@ -208,6 +216,14 @@ def raw_step(data) -> int:
 
     Lets a node keep only the snapshots it will decode; -1 for a message too short.
     """
-    if len(data) < STEP_OFFSET + 8:
-        return -1
-    return int.from_bytes(bytes(data[STEP_OFFSET:STEP_OFFSET + 8]), 'little')
+    return _raw_u64(data, STEP_OFFSET)
+
+
+def raw_run_id(data) -> int:
+    """The ``run_id`` of serialized hlwnet_msgs bytes (-1 for a message too short)."""
+    return _raw_u64(data, RUN_ID_OFFSET)
+
+
+def raw_seq(data) -> int:
+    """The ``seq`` of serialized hlwnet_msgs bytes (-1 for a message too short)."""
+    return _raw_u64(data, SEQ_OFFSET)

@@ -69,6 +69,10 @@ class LbController(GraphNodeMixin, Node):
         self.get_logger().info(f'{params.policy} for {params.n_ues} UEs every '
                                f'{self.cfg.interval_steps} steps')
 
+    def step_window(self, topic: str):
+        """Lockstep: the snapshot of the step this controller works on (or the next)."""
+        return self.step, self.step + 1
+
     def on_snapshot(self, data) -> None:
         """The step's snapshot: decide if due, then report the step done."""
         n = raw_step(data)

@@ -257,6 +257,8 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self.summary['initial_associations'] = live.signalling.initial_associations
         if self._bag is not None and self._bag.report is not None:
             self.summary.update(self._bag.report)
+        # what the checks kept out of the metrics and the bag (sender_checks)
+        self.summary['dropped'] = {topics.RECORDER_NODE: self.checks.report()}
         if self.output_dir:
             os.makedirs(self.output_dir, exist_ok=True)
             path = os.path.join(self.output_dir, SUMMARY_FILE)

@@ -111,7 +111,7 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
                 types[topics.ASSIGNMENT], topics.ASSIGNMENT, self.on_assignment,
                 qos[topics.ASSIGNMENT], validate=check)
         self.ap_subs = [self.create_subscription(topics.AP_STATE_TYPE, topics.ap_state(a),
-                                                 self.on_ap_state, topics.AP_STATE_QOS,
+                                                 self.on_ap_state, topics.AP_STATE_READER_QOS,
                                                  validate=check)
                         for a in range(p.n_aps)]
 
@@ -187,6 +187,11 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want if n not in readers]
 
     # --- reports from the graph ----------------------------------------------------------
+    def step_window(self, topic: str):
+        """Lockstep: reports of the step the barrier is in (or the next)."""
+        step = self.barrier.step or 0
+        return step, step + 1
+
     def on_step_done(self, msg) -> None:
         """A node finished its part of a step."""
         if self.realtime:
@@ -368,6 +373,7 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             'effect_mismatches': runner.effect_mismatches,
             'schedule_mismatches': runner.schedule_mismatches,
             'stray_reports': self.barrier.stray,
+            'dropped': self.checks.report(),
             'throughput_mbps': result.throughput_mbps,
             'handovers': {'hho': result.hho, 'vho': result.vho},
             'signalling_delay_ms': self.params.signalling_delay_s * 1e3,

@@ -25,6 +25,8 @@ DEFAULT_UES = 20
 DEFAULT_STEP_TIMEOUT_S = 30.0
 #: Seconds a node waits for a service reply before it gives the call up.
 DEFAULT_SERVICE_TIMEOUT_S = 10.0
+#: Largest run id: ROS integer parameters are int64, so ids are drawn from 63 bits.
+MAX_RUN_ID = 2 ** 63 - 1
 #: ``hlwnet run --mode``: the simulator waits for every node, or it follows the wall clock.
 MODES = ('lockstep', 'realtime')
 
@@ -55,6 +57,8 @@ class RunParams:
     signalling_delay_s: float = 0.0
     """Emulated backhaul delay of a handover admission (:mod:`.signalling_delay`)."""
     signalling_jitter_s: float = 0.0
+    run_id: int = 0
+    """This run's id, in every message (:mod:`.sender_checks`; 0 = started without one)."""
 
     @property
     def realtime(self) -> bool:
@@ -158,6 +162,8 @@ PARAMETERS = (
      _in_range(0.0, 60.0)),
     ('signalling_jitter_s', 0.0, 'jitter of that delay (uniform +/-), s; <= the delay',
      _in_range(0.0, 60.0)),
+    ('run_id', 0, "this run's id (hlwnet run draws one at random); samples of another run "
+     'are dropped', _in_range(0, MAX_RUN_ID)),
 )
 
 
@@ -191,7 +197,13 @@ def declare_run_params(node) -> RunParams:
         expect_recorder=values['expect_recorder'],
         expect_visualizer=values['expect_visualizer'], mode=values['mode'], rtf=values['rtf'],
         signalling_delay_s=values['signalling_delay_s'],
-        signalling_jitter_s=values['signalling_jitter_s'])
+        signalling_jitter_s=values['signalling_jitter_s'], run_id=values['run_id'])
+
+
+def new_run_id() -> int:
+    """A random, non-zero run id (63 bits: it must fit an int64 parameter)."""
+    import secrets
+    return secrets.randbelow(MAX_RUN_ID) + 1
 
 
 def params_from_config(cfg, **extra) -> dict:

@@ -74,6 +74,10 @@ CLOCK_READER_QOS = BEST_EFFORT_CLOCK
 VISUALIZER_TOPICS = (MARKERS, UE_POSES, SATISFACTION)
 CHANNEL_STATE_QOS = RELIABLE(10)
 AP_STATE_QOS = RELIABLE(10)
+#: Their readers keep all: they trigger a step, and a flood of stale or forged samples
+#: must not evict the live one from a keep-last history before the checks drop it.
+CHANNEL_STATE_READER_QOS = RELIABLE_KEEP_ALL
+AP_STATE_READER_QOS = RELIABLE_KEEP_ALL
 #: What the recorder reads with: everything keep-all, so bursts are never overwritten.
 RECORDER_QOS = RELIABLE_KEEP_ALL
 

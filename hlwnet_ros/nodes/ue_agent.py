@@ -130,12 +130,18 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                                      validate=message_validator(n_ues=n_ues, n_aps=n_aps))
         self.subscribe_topology()
 
+    def step_window(self, topic: str):
+        """Lockstep: the step this agent works on (or the next); others' feedback: not ahead."""
+        if topic == topics.FEEDBACK:
+            return 0, self.step + 1
+        return self.step, self.step + 1
+
     def subscribe_channel_state(self) -> None:
         """Subscribe to this UE's channel state (room_sim waits for this reader)."""
         from hlwnet_ros.middleware.validation import message_validator
         self.channel_sub = self.create_subscription(
             topics.CHANNEL_STATE_TYPE, topics.channel_state(self.ue), self.on_channel_state,
-            topics.CHANNEL_STATE_QOS,
+            topics.CHANNEL_STATE_READER_QOS,
             validate=message_validator(n_ues=self.params.n_ues, n_aps=self.params.n_aps))
 
     # --- inputs -----------------------------------------------------------------------

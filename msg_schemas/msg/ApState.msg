@@ -8,6 +8,7 @@ uint8 AP_TYPE_III = 3
 uint8 AP_TYPE_IV = 4
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the step
 uint64 step                         # simulation step index this state holds for
 int32 ap_id                         # 0-based AP index (WiFi = last)

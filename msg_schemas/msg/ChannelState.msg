@@ -3,6 +3,7 @@
 # Validate: n_aps > 0 and len(sinr_db) == len(capacity_mbps) == n_aps, all values finite.
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ... (gaps = loss)
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the step
 uint64 step                         # simulation step index (0-based)
 int32 ue_id                         # 0-based UE index

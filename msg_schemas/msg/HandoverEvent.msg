@@ -14,6 +14,7 @@ uint8 OUTCOME_TIMEOUT = 2           # a service call timed out
 uint8 OUTCOME_RELEASE_FAILED = 3    # admitted, but the old AP did not confirm the release
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 uint64 handover_id                  # unique per run: (ue_id << 32) | per-UE attempt counter
 builtin_interfaces/Time stamp       # simulation time of the decision
 uint64 step                         # simulation step of the decision

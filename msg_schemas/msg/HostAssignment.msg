@@ -3,6 +3,7 @@
 # Validate: len(hosts) == n_ues, every host in [-1, A).
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the snapshot the decision used
 uint64 step                         # simulation step of that snapshot
 uint16 n_ues                        # N

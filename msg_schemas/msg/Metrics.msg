@@ -3,6 +3,7 @@
 # Informational stream: best-effort is allowed for subscribers; published reliable.
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the summary
 uint64 step                         # last simulation step included
 uint16 n_ues                        # N

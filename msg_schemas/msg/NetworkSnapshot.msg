@@ -6,6 +6,7 @@
 #           len(positions_m) == len(velocities_mps) == 2 * n_ues.
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the step
 uint64 step                         # simulation step index (0-based)
 uint16 n_ues                        # N

@@ -11,6 +11,7 @@ uint8 ROLE_RECORDER = 4
 uint8 ROLE_SIMULATOR = 5
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the step
 uint64 step                         # the completed step
 uint8 role                          # ROLE_*

@@ -3,6 +3,7 @@
 # Validate: len(ap_positions_m) == 3 * n_aps, len(ap_types) == n_aps, 0 <= wifi_index < n_aps.
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of publication
 uint16 n_aps                        # A
 uint16 n_ues                        # N

@@ -3,6 +3,7 @@
 # Validate: n_aps > 0, len(sinr_db) == n_aps, values finite, ue_id in [0, N).
 
 uint64 seq                          # per-publisher sequence number: 1, 2, 3, ...
+uint64 run_id                       # the run this belongs to (hlwnet run; 0 = none)
 builtin_interfaces/Time stamp       # simulation time of the update
 uint64 step                         # simulation step of the update
 int32 ue_id                         # 0-based UE index

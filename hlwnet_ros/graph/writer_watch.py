@@ -1,0 +1,83 @@
+"""Foreign writers: a writer of a graph topic that belongs to no node of the run.
+
+rclpy 7.1.5 gives a subscription callback no publisher GID, so a node cannot tell a forged
+sample with the right run id from its true sender's. The orchestrator therefore watches
+the writers of every topic the nodes read (``get_publishers_info_by_topic``, once a
+second while the run goes on): a writer whose node is not one of the run's nodes (the
+graph's names in the root namespace, plus ``hlwnet run --allow-writer NODE``) seen twice
+in a row stops the run with exit code 3, naming its node, namespace, topic and GID. The
+same watch runs on the Cyclone backend (whose endpoints carry their GID too).
+"""
+
+import time
+
+from hlwnet_ros.nodes import topics
+from hlwnet_ros.nodes.common import UNKNOWN_NODE, graph_node_names
+
+WATCH_EVERY_S = 1.0
+"""Seconds between two looks at the writers (a foreign one must be seen twice)."""
+OWN_EXTRA = (topics.VISUALIZER_NODE,)
+
+
+def watched_topics(n_ues: int, n_aps: int) -> list:
+    """The topics graph nodes read (a writer there can steer the run)."""
+    out = [topics.CLOCK, topics.TOPOLOGY, topics.SNAPSHOT, topics.THROUGHPUT, topics.FEEDBACK,
+           topics.ASSIGNMENT, topics.HANDOVER_EVENTS, topics.STEP_DONE, topics.UES_DONE]
+    out += [topics.channel_state(k) for k in range(n_ues)]
+    return out + [topics.ap_state(a) for a in range(n_aps)]
+
+
+def _field(info, name):
+    return info[name] if isinstance(info, dict) else getattr(info, name, None)
+
+
+def format_gid(gid) -> str:
+    """A GID as hex (rclpy gives a list of ints, Cyclone 16 bytes)."""
+    if gid is None:
+        return '?'
+    return bytes(int(b) & 0xFF for b in gid).hex()
+
+
+class WriterWatch:
+    """Finds the run's foreign writers (see the module docstring).
+
+    Args:
+        probe: the orchestrator's node.
+        n_ues: UEs of the run.
+        n_aps: APs of the run.
+        allowed: node names declared as writers (``--allow-writer``).
+    """
+
+    def __init__(self, probe, n_ues: int, n_aps: int, allowed=()):
+        self.probe = probe
+        self.topics = watched_topics(n_ues, n_aps)
+        self.own = graph_node_names(n_ues, n_aps) | set(OWN_EXTRA) | set(allowed)
+        self._seen = set()
+        self._next = 0.0
+
+    def poll(self) -> list:
+        """Foreign writers seen on this look and the one before (at most once a second)."""
+        now = time.monotonic()
+        if now < self._next:
+            return []
+        self._next = now + WATCH_EVERY_S
+        found = {}
+        for topic in self.topics:
+            for info in self.probe.get_publishers_info_by_topic(topic):
+                name, ns = _field(info, 'node_name'), _field(info, 'node_namespace') or '/'
+                if name in self.own and ns == '/':
+                    continue
+                gid = format_gid(_field(info, 'endpoint_gid'))
+                found[(topic, name, ns, gid)] = None
+        confirmed = [key for key in found if key in self._seen]
+        self._seen = set(found)
+        return confirmed
+
+    @staticmethod
+    def describe(foreign) -> str:
+        """One line naming every foreign writer."""
+        parts = [f'node {"(no ROS node)" if name == UNKNOWN_NODE else name!r} in namespace '
+                 f'{ns!r} writes {topic} (GID {gid})' for topic, name, ns, gid in foreign[:6]]
+        more = f' (+{len(foreign) - 6} more)' if len(foreign) > 6 else ''
+        return ('foreign writer on the graph, run stopped: ' + '; '.join(parts) + more
+                + '; declare a writer of yours with hlwnet run --allow-writer NODE')
