@@ -8,7 +8,9 @@ from the bag; a bag without it gets a ``/clock`` message at each new log time, s
 the same process are served too. Service traffic is republished as plain topics
 (``<service>/request``, ``<service>/response``) of the request/response types. With a
 Foxglove server (``hlwnet replay --foxglove``) the topics it has channels for go to it too,
-at the same moments, stamped with their log (sim) time.
+at the same moments, stamped with their log (sim) time. Onto a live graph, every message
+that carries a ``run_id`` is sent with the graph's (read from its ``/hlwnet/topology``;
+:mod:`.restamp`), else the graph would drop it as another run's.
 """
 
 import time
@@ -56,6 +58,8 @@ class Replayer:
         self.foxglove = foxglove
         self.published = {}
         """``{topic: messages sent}`` after :meth:`run`."""
+        self.run_id = None
+        """The live graph's run id the messages were restamped with (None: none live)."""
 
     def _make_node(self):
         from hlwnet_ros.middleware import Node
@@ -97,11 +101,18 @@ class Replayer:
             if CLOCK_TOPIC not in bag.topic_types():
                 from hlwnet_ros.middleware.qos import BEST_EFFORT_CLOCK
                 clock = node.create_publisher(CLOCK_TYPE, CLOCK_TOPIC, BEST_EFFORT_CLOCK)
-            self._spin_for(mw, node, self.delay_s)
-            stats = self._play(mw, node, bag, pubs, clock)
+            from hlwnet_ros.bags.restamp import live_run_id, restampers
+            started = time.monotonic()
+            self.run_id = live_run_id(node, self.delay_s)  # spins meanwhile
+            self._spin_for(mw, node, max(self.delay_s - (time.monotonic() - started), 0.0))
+            restamp = {} if self.run_id is None else restampers(
+                bag.registry, {t: schemas.real_type(bag.registry, ty)
+                               for t, ty in bag.topic_types().items() if t in pubs},
+                self.run_id)
+            stats = self._play(mw, node, bag, pubs, clock, restamp)
         return stats
 
-    def _play(self, mw, node, bag, pubs, clock):
+    def _play(self, mw, node, bag, pubs, clock, restamp):
         time_type = bag.registry.message_class('builtin_interfaces/msg/Time')
         clock_type = bag.registry.message_class(CLOCK_TYPE)
         self.published = {topic: 0 for topic in pubs}
@@ -114,6 +125,8 @@ class Replayer:
                 sec, nsec = divmod(log_ns, 1_000_000_000)
                 clock.publish(clock_type(clock=time_type(sec=sec, nanosec=nsec)))
             last_ns = log_ns
+            if topic in restamp:
+                data = restamp[topic](data)
             pubs[topic].publish_raw(data)
             if self.foxglove is not None and topic in self.foxglove.channels:
                 self.foxglove.log(topic, data, log_ns)

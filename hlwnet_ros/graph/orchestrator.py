@@ -165,8 +165,12 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     from hlwnet_ros.graph.domain_guard import refuse_if_live
     from hlwnet_ros.middleware.discovery_config import domain_id
     probes = []  # made only when the domain is in use; it is the run's probe then
-    refuse_if_live(domain_id(), lambda: probes.append(mw.Node(PROBE_NODE, argv=[])) or
-                   probes[0])
+    try:
+        refuse_if_live(domain_id(), lambda: probes.append(mw.Node(PROBE_NODE, argv=[])) or
+                       probes[0])
+    except BaseException:
+        mw.shutdown()
+        raise
     from hlwnet_ros.output_folder import claim_run_folder
     claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)

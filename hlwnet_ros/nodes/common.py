@@ -76,18 +76,25 @@ class GraphNodeMixin:
         if checks is None:
             return super().create_subscription(msg_type, topic, callback, qos,
                                                validate=validate, raw=raw)
+        inner = callback
         if raw:
             accept = checks.raw_filter(topic, msg_type)
-            if accept is not None:
-                inner = callback
-
-                def callback(data):
-                    if accept(data):
-                        inner(data)
+            if accept is None:
+                return super().create_subscription(msg_type, topic, callback, qos,
+                                                   validate=validate, raw=raw)
         else:
-            validate = checks.validator(topic, validate)
-        return super().create_subscription(msg_type, topic, callback, qos, validate=validate,
-                                           raw=raw)
+            check = checks.validator(topic, validate)
+
+            def accept(msg):
+                return check(msg) is None
+
+        # in the callback, not as the backend's validate hook: a flood is dropped at the
+        # cost of the checks (rclpy's logger, which the hook's drops go through, inspects
+        # the caller's source on every call, throttled or not: ~5 ms a sample)
+        def callback(msg):
+            if accept(msg):
+                inner(msg)
+        return super().create_subscription(msg_type, topic, callback, qos, raw=raw)
 
     def create_service(self, srv_type, srv_name, callback):
         """The backend's service; a request of another run gets an empty (refusing) reply."""

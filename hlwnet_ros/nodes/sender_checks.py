@@ -63,25 +63,26 @@ class SenderChecks:
 
     # --- decoded samples ---------------------------------------------------------------
     def validator(self, topic: str, base=None):
-        """A ``validate`` hook for ``topic``: the run id, then ``base`` (malformed), then order.
+        """``check(msg)`` for ``topic``: the run id, then ``base`` (malformed), then order.
 
-        Returns the drop reason (the backend logs and drops) or ``None``.
+        ``check`` returns ``None`` to accept, else the drop reason (counted and logged).
         """
         fields = SENDER_FIELDS.get
 
         def validate(msg):
             run_id = getattr(msg, 'run_id', None)
-            if run_id is None:  # not an hlwnet_msgs type
-                return base(msg) if base is not None else None
-            if run_id != self.run_id:
+            if run_id is not None and run_id != self.run_id:
                 return self._drop('run_id', topic, f'run id {run_id:#x}, not this run\'s '
                                   f'{self.run_id:#x}')
             if base is not None:
                 reason = base(msg)
                 if reason is not None and reason is not True:
-                    return self._drop('malformed', topic, str(reason), log=False)
+                    return self._drop('malformed', topic, str(reason))
+            if run_id is None:  # not an hlwnet_msgs type: nothing more to check
+                return None
             key = tuple(getattr(msg, f) for f in fields(_short_type(msg), ()))
             return self.order(topic, key, int(msg.seq), getattr(msg, 'step', None))
+        return validate
 
     # --- serialized samples --------------------------------------------------------------
     def raw_filter(self, topic: str, msg_type):
@@ -129,12 +130,11 @@ class SenderChecks:
         self._last[(topic, key)] = (seq, step)
         return None
 
-    def _drop(self, reason: str, topic: str, text: str, log: bool = True) -> str:
+    def _drop(self, reason: str, topic: str, text: str) -> str:
         self.dropped[reason] += 1
         self.dropped_by_topic[topic] += 1
         now = time.monotonic()
-        # the backend logs what a validate hook rejects; raw drops are logged here
-        if log and self.logger is not None and now - self._logged >= LOG_EVERY_S:
+        if self.logger is not None and now - self._logged >= LOG_EVERY_S:
             self._logged = now
             self.logger.warn(f'dropped a sample on {topic} ({reason}): {text}; '
                              f'{sum(self.dropped.values())} dropped so far')

@@ -1,0 +1,144 @@
+"""Nothing forged gets in: forged, replayed and flooding samples, two graphs, a foreign writer.
+
+A three-UE, two-AP lockstep graph (``lifi_grid=1``, sss-ttt) over real DDS on loopback.
+What the user gets is checked: the run's throughput, handovers and LB executions are the
+engine's for the same seed (which a clean graph run equals, test_graph_equality), with no
+lost message and no node lost, while every injected sample is dropped and counted.
+"""
+
+import os
+import subprocess
+import sys
+import time
+
+from hlwnet_ros.engine.run_config import RunConfig
+from hlwnet_ros.graph.equality import differences, engine_summary
+from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
+from hlwnet_ros.nodes import topics as T
+from hlwnet_ros.scenario import load_scenario
+
+from graph_injector import NODE, Injector
+
+EVERY_BACKEND = True
+"""Each test that takes ``domain`` runs on every available middleware backend."""
+
+SMALL = load_scenario('ji2024', ['lifi_grid=1'])
+RSS_GROWTH_MB = 20.0
+#: What room_sim reads of the injected topics (the recorder reads all of them).
+SIM_READS = (T.STEP_DONE, T.FEEDBACK, T.ap_state(0))
+
+
+def _cfg(duration_s=1.5):
+    return RunConfig(policy='sss-ttt', ues=3, speed_mps=3.0, duration_s=duration_s, seed=5,
+                     scenario=SMALL)
+
+
+def test_forged_replayed_and_flooding_samples_change_nothing(domain, tmp_path):
+    """Every injected sample is dropped and counted; the metrics are the clean run's."""
+    state = {}
+    cfg = _cfg(duration_s=4.0)  # the nodes' RSS is read a second after the flood
+    opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=10.0, markers=False,
+                      allow_writers=(NODE,), on_discovered=Injector(state, at_step=40),
+                      adjust_processes=lambda procs: state.update(procs=procs))
+    outcome = run_graph(cfg, opts, log=lambda text: None)
+    assert state.get('done'), 'the injection never happened'
+    assert outcome.exit_code == 0, outcome.message
+    summary = outcome.summary
+    assert differences(summary, engine_summary(cfg)) == []
+    graph = summary['graph']
+    assert summary['lost_messages'] == 0 and not graph['nodes_lost'] and graph['complete']
+    sent = state['sent']
+    assert sent[T.channel_state(0)] >= 10_000
+    dropped = summary['dropped']
+    recorder, sim = dropped[T.RECORDER_NODE], dropped[T.SIM_NODE]
+    # the recorder reads every injected topic, room_sim three of them: all of it dropped
+    assert recorder['total'] == sum(sent.values()), (recorder, sent)
+    assert sim['total'] == sum(sent[t] for t in SIM_READS), (sim, sent)
+    assert recorder['by_reason']['run_id'] > 0 and recorder['by_reason']['seq'] > 0
+    # room_sim knows the step it is in: a replay of an old step is dropped for its step
+    assert sim['by_reason']['run_id'] > 0 and sim['by_reason']['step'] > 0
+    assert 'rss_after' in state, 'the run ended before the RSS after the flood was read'
+    for name, before in state['rss_before'].items():
+        after = state['rss_after'][name]
+        assert after - before < RSS_GROWTH_MB, f'{name}: {before:.1f} -> {after:.1f} MB'
+    print(f'flood of {sum(sent.values())} samples in {state["flood_s"]:.2f} s; RSS growth MB',
+          {n: round(state['rss_after'][n] - b, 1) for n, b in state['rss_before'].items()},
+          'dropped', {n: d['by_reason'] for n, d in dropped.items()})
+
+
+def _hlwnet(*args, env=None):
+    return subprocess.Popen([sys.executable, '-m', 'hlwnet_ros', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env)
+
+
+def test_a_second_graph_on_a_busy_domain_is_refused(domain, tmp_path, capsys):
+    """`hlwnet run` onto a live graph's domain exits 2 naming it; the first is unharmed."""
+    from hlwnet_ros.cli.main import main
+    first_out, second_out = tmp_path / 'first', tmp_path / 'second'
+    cfg = _cfg(duration_s=3.0)
+    args = ['--policy', 'sss-ttt', '--ues', '3', '--speed', '3', '--duration', '3',
+            '--seed', '5', '--set', 'lifi_grid=1', '--no-markers', '--step-timeout', '10']
+    first = _hlwnet('run', *args, '--out', str(first_out), env=dict(os.environ))
+    try:
+        deadline = time.monotonic() + 120
+        line = ''
+        while 'graph discovered' not in line and time.monotonic() < deadline:
+            line = first.stdout.readline()
+            assert line or first.poll() is None, 'the first graph ended before it ran'
+        rc = main(['run', *args, '--out', str(second_out)])
+        err = capsys.readouterr().err
+        out, _ = first.communicate(timeout=180)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    assert rc == 2, err
+    assert f'domain {os.environ["ROS_DOMAIN_ID"]}' in err and '/room_sim' in err, err
+    assert not second_out.exists()  # refused before anything was written
+    assert first.returncode == 0, out[-3000:]
+    import json
+    summary = json.loads((first_out / 'summary.json').read_text())
+    assert differences(summary, engine_summary(cfg)) == []
+    assert summary['lost_messages'] == 0 and not summary['graph']['nodes_lost']
+
+
+WRITER = '''
+import sys, time
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from hlwnet_msgs.msg import StepDone, Topology
+rclpy.init(domain_id=int(sys.argv[1]))
+node = rclpy.create_node('plain_rclpy_writer')
+# what a user's node does to publish into a graph: the run id from the latched topology
+latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+topology = []
+node.create_subscription(Topology, '/hlwnet/topology', topology.append, latched)
+done = node.create_publisher(StepDone, '/hlwnet/step_done', 10)
+deadline = time.monotonic() + 150
+while not topology and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.1)
+while time.monotonic() < deadline:  # a recorder-role report: harmless, but not the run's
+    done.publish(StepDone(run_id=topology[0].run_id, role=StepDone.ROLE_RECORDER))
+    rclpy.spin_once(node, timeout_sec=0.1)
+'''
+
+
+def test_a_foreign_writer_stops_the_run(domain, tmp_path):
+    """A plain rclpy node that reads the run id and publishes, undeclared: rc 3 naming it."""
+    from hlwnet_ros.middleware import ros_env
+    writer = subprocess.Popen([sys.executable, '-c', WRITER, os.environ['ROS_DOMAIN_ID']],
+                              stderr=subprocess.PIPE, text=True,
+                              env=dict(ros_env.process_environment(),
+                                       HLWNET_MIDDLEWARE='rclpy'))
+    try:
+        outcome = run_graph(_cfg(duration_s=20.0),
+                            RunOptions(out_dir=str(tmp_path), step_timeout_s=10.0,
+                                       markers=False), log=lambda text: None)
+    finally:
+        writer.kill()
+        writer.wait()
+    assert outcome.exit_code == EXIT_DEGRADED, outcome.message
+    message = outcome.message
+    assert "'plain_rclpy_writer'" in message and T.STEP_DONE in message, message
+    assert 'GID' in message and 'GID ?' not in message, message
