@@ -44,6 +44,7 @@ class Injector:
         self.captured = {}
 
     def __call__(self, probe):
+        """Make the injector node and its publishers; capture and wait for the step."""
         import hlwnet_ros.middleware as mw
         self.mw = mw
         self.node = mw.Node(NODE, argv=[])

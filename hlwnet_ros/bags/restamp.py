@@ -22,8 +22,8 @@ def live_run_id(node, wait_s: float):
     from hlwnet_ros.middleware.qos import TRANSIENT_LOCAL_TOPOLOGY
     from hlwnet_ros.nodes.conversions import raw_run_id
     got = []
-    node.create_subscription(TOPOLOGY_TYPE, TOPOLOGY, got.append,
-                                   TRANSIENT_LOCAL_TOPOLOGY, raw=True)
+    node.create_subscription(TOPOLOGY_TYPE, TOPOLOGY, got.append, TRANSIENT_LOCAL_TOPOLOGY,
+                             raw=True)
     deadline = time.monotonic() + wait_s
     while not got and time.monotonic() < deadline:
         mw.spin_once(node, timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
