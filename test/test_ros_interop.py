@@ -226,7 +226,7 @@ import importlib
 spec = json.loads(sys.argv[1])
 rclpy.init(domain_id=int(spec['domain']))
 node = rclpy.create_node('plain_rclpy_listener')
-counts, seqs, finals = {}, {}, []
+counts, seqs, finals, heard = {}, {}, [], [0.0]
 
 def profile(kind):
     if kind == 'best_effort':
@@ -237,6 +237,7 @@ def profile(kind):
 
 def on(topic):
     def cb(msg):
+        heard[0] = time.monotonic()
         counts[topic] = counts.get(topic, 0) + 1
         if hasattr(msg, 'seq'):
             seqs.setdefault(topic, []).append(msg.seq)
@@ -252,7 +253,9 @@ print('ready', flush=True)
 nodes, services = set(), set()
 deadline = time.monotonic() + spec['timeout']
 last_look = 0.0
-while time.monotonic() < deadline and not (finals and time.monotonic() > finals[0] + 1.0):
+# done a second after the final Metrics once nothing more comes (a busy host delivers late)
+while time.monotonic() < deadline and not (finals and time.monotonic() > max(finals[0],
+                                                                             heard[0]) + 1.0):
     rclpy.spin_once(node, timeout_sec=0.05)
     if time.monotonic() - last_look > 0.5:
         last_look = time.monotonic()
