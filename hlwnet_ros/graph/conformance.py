@@ -108,11 +108,14 @@ class Injector:
 
     Cyclone DDS checks serialized samples against their type on both ends, so undecodable
     bytes never reach a node through it; what can reach one is well-formed CDR with bad
-    content: arrays that disagree with their sizes, NaN, ids out of range.
+    content: arrays that disagree with their sizes, NaN, ids out of range. They carry the
+    run's id (``run_id``), so they reach the nodes' checks for malformed content rather than
+    being dropped as another run's.
     """
 
-    def __init__(self, probe, shape: GraphShape):
+    def __init__(self, probe, shape: GraphShape, run_id: int = 0):
         self.probe = probe
+        self.run_id = run_id
         n, a = shape.n_ues, shape.n_aps
         from hlwnet_ros.middleware import get_message_type as mt
         nan3 = [float('nan')] * 3  # lists: rosidl's classes take no numpy arrays
@@ -154,6 +157,7 @@ class Injector:
         count = 0
         for topic, msgs in self.samples.items():
             for msg in msgs:
+                msg.run_id = self.run_id
                 self.pubs[topic].publish(msg)
                 count += 1
         return count
@@ -243,7 +247,7 @@ def run_check(cfg, opts, log=print):
         state['checks'] = check_endpoints(probe, shape)
         watch = StampWatch(probe, cfg.scenario.step_s)
         watch.watch_aps(shape.n_aps)
-        injector = Injector(probe, shape)
+        injector = Injector(probe, shape, opts.run_id)
         injector.wait_matched()
         state['sent'] = injector.send()
 
