@@ -41,11 +41,12 @@ ARGUMENTS = {
     'signalling_delay_s': ('0.0', 'emulated backhaul delay of a handover admission, s'),
     'signalling_jitter_s': ('0.0', 'uniform jitter of that delay, +- s'),
     'output_dir': ('', 'folder for summary.json and room_sim.json'),
+    'run_id': ('0', 'the run id in every message (0: one drawn at random for this launch)'),
 }
 #: Parameters passed as numbers (ROS parameters are typed).
 FLOATS = {'interval_s', 'speed_mps', 'duration_s', 'step_timeout_s', 'rtf',
           'signalling_delay_s', 'signalling_jitter_s'}
-INTS = {'n_ues', 'seed'}
+INTS = {'n_ues', 'seed', 'run_id'}
 
 
 def _shared(context) -> dict:
@@ -56,6 +57,9 @@ def _shared(context) -> dict:
         values[name] = int(values[name])
     # lockstep nodes follow room_sim's /clock; in realtime every node runs on the wall clock
     values['use_sim_time'] = values['mode'] == 'lockstep'
+    if not values['run_id']:  # one id for every node of this launch: they drop all others
+        from hlwnet_ros.nodes.run_params import new_run_id
+        values['run_id'] = new_run_id()
     return values
 
 
