@@ -59,6 +59,7 @@ class SenderChecks:
         """Reason -> samples dropped."""
         self.dropped_by_topic = Counter()
         self._last = {}
+        self._streams = 0
         self._logged = 0.0
 
     # --- decoded samples ---------------------------------------------------------------
@@ -68,6 +69,7 @@ class SenderChecks:
         ``check`` returns ``None`` to accept, else the drop reason (counted and logged).
         """
         fields = SENDER_FIELDS.get
+        stream = self._stream(topic)
 
         def validate(msg):
             run_id = getattr(msg, 'run_id', None)
@@ -81,7 +83,7 @@ class SenderChecks:
             if run_id is None:  # not an hlwnet_msgs type: nothing more to check
                 return None
             key = tuple(getattr(msg, f) for f in fields(_short_type(msg), ()))
-            return self.order(topic, key, int(msg.seq), getattr(msg, 'step', None))
+            return self.order(stream, key, int(msg.seq), getattr(msg, 'step', None))
         return validate
 
     # --- serialized samples --------------------------------------------------------------
@@ -93,6 +95,7 @@ class SenderChecks:
         view = _RawView.of(msg_type)
         if view is None:
             return None
+        stream = self._stream(topic)
 
         def accept(data) -> bool:
             fields = view.read(data)
@@ -104,12 +107,21 @@ class SenderChecks:
                 self._drop('run_id', topic, f'run id {run_id:#x}, not this run\'s '
                            f'{self.run_id:#x}')
                 return False
-            return self.order(topic, key, seq, step) is None
+            return self.order(stream, key, seq, step) is None
         return accept
 
     # --- the order of one sender's samples -------------------------------------------------
-    def order(self, topic: str, key: tuple, seq: int, step):
-        """Accept (``None``) or drop (the reason) sample ``seq`` at ``step`` of a sender."""
+    def _stream(self, topic: str) -> tuple:
+        """A subscription's own key: a node may read one topic twice (each sees every sample)."""
+        self._streams += 1
+        return topic, self._streams
+
+    def order(self, stream: tuple, key: tuple, seq: int, step):
+        """Accept (``None``) or drop (the reason) sample ``seq`` at ``step`` of a sender.
+
+        ``stream`` is ``(topic, subscription number)``; ``key`` names the sender.
+        """
+        topic = stream[0]
         if step is not None:
             step = int(step)
             if step >= self.n_steps:
@@ -119,7 +131,7 @@ class SenderChecks:
             if window is not None and not window[0] <= step <= window[1]:
                 return self._drop('step', topic, f'step {step} is outside [{window[0]}, '
                                   f'{window[1]}]')
-        last = self._last.get((topic, key))
+        last = self._last.get((stream, key))
         if last is not None:
             if seq <= last[0]:
                 return self._drop('seq', topic, f'seq {seq} of {key or "its writer"} is not '
@@ -127,7 +139,7 @@ class SenderChecks:
             if step is not None and last[1] is not None and step < last[1]:
                 return self._drop('step', topic, f'step {step} of {key or "its writer"} is '
                                   f'below its last ({last[1]})')
-        self._last[(topic, key)] = (seq, step)
+        self._last[(stream, key)] = (seq, step)
         return None
 
     def _drop(self, reason: str, topic: str, text: str) -> str:
