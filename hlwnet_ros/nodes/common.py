@@ -45,9 +45,11 @@ class GraphNodeMixin:
         self._time_type = get_message_type('builtin_interfaces/msg/Time')
         self._fatal = None
         self.run_id = params.run_id
-        # realtime nodes work on the newest sample: only lockstep has a step window
+        # realtime nodes work on the newest sample: only lockstep has a step window, and
+        # steps in order per sender (a realtime heartbeat may run ahead of a report)
         self.checks = SenderChecks(params.run_id, params.n_steps, self.get_logger(),
-                                   None if params.realtime else self.step_window)
+                                   None if params.realtime else self.step_window,
+                                   steps_in_order=not params.realtime)
 
     def step_window(self, topic: str):
         """``(lo, hi)``: the steps this node accepts on ``topic`` now (``None`` = any).

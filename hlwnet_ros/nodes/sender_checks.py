@@ -48,13 +48,17 @@ class SenderChecks:
         logger: where drops are reported (at most one line per :data:`LOG_EVERY_S`).
         step_window: ``callable(topic) -> (lo, hi)`` or ``None``: the steps this node
             accepts on ``topic`` now (``None`` = any step of the run).
+        steps_in_order: a sender's steps never go down (lockstep; in realtime a UE's
+            heartbeat, stamped from the clock, may be ahead of the step it reports done).
     """
 
-    def __init__(self, run_id: int, n_steps: int, logger=None, step_window=None):
+    def __init__(self, run_id: int, n_steps: int, logger=None, step_window=None,
+                 steps_in_order: bool = True):
         self.run_id = int(run_id)
         self.n_steps = int(n_steps)
         self.logger = logger
         self.step_window = step_window
+        self.steps_in_order = steps_in_order
         self.dropped = Counter()
         """Reason -> samples dropped."""
         self.dropped_by_topic = Counter()
@@ -136,7 +140,8 @@ class SenderChecks:
             if seq <= last[0]:
                 return self._drop('seq', topic, f'seq {seq} of {key or "its writer"} is not '
                                   f'above {last[0]} (replayed or duplicated)')
-            if step is not None and last[1] is not None and step < last[1]:
+            if self.steps_in_order and step is not None and last[1] is not None and \
+                    step < last[1]:
                 return self._drop('step', topic, f'step {step} of {key or "its writer"} is '
                                   f'below its last ({last[1]})')
         self._last[(stream, key)] = (seq, step)
