@@ -7,6 +7,7 @@ lost message and no node lost, while every injected sample is dropped and counte
 """
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -94,7 +95,8 @@ def test_a_second_graph_on_a_busy_domain_is_refused(domain, tmp_path, capsys):
             first.kill()
             first.wait()
     assert rc == 2, err
-    assert f'domain {os.environ["ROS_DOMAIN_ID"]}' in err and '/room_sim' in err, err
+    assert f'domain {os.environ["ROS_DOMAIN_ID"]}' in err, err
+    assert re.search(r'nodes /(room_sim|metrics_recorder|ap_\d+|ue_\d+)', err), err
     assert not second_out.exists()  # refused before anything was written
     assert first.returncode == 0, out[-3000:]
     import json

@@ -23,6 +23,8 @@ DISCOVERY_OFFSET = 10
 """RTPS ``d1``: the metatraffic (discovery) unicast port offset; user data is ``+ 1``."""
 LOOK_S = 1.5
 """Longest wait for a busy domain's node names (loopback discovery takes well under it)."""
+SETTLE_S = 0.5
+"""Once one is found, how long no new name may come before the list is complete."""
 AUTO_DOMAINS = range(0, 102)
 """Domain ids ``--domain auto`` tries: those whose ports stay below the ephemeral range."""
 GRAPH_NODE_PREFIXES = ('room_sim', 'metrics_recorder', 'lb_controller', 'visualizer',
@@ -65,14 +67,17 @@ def graph_nodes_on(probe, wait_s: float = LOOK_S) -> list:
     """Sorted names of the hlwnet graph nodes ``probe`` discovers within ``wait_s``."""
     import hlwnet_ros.middleware as mw
     deadline = time.monotonic() + wait_s
-    found = set()
+    found, new_at = set(), None
     while True:
         names = {(ns.rstrip('/') + '/' + name) for name, ns in
                  probe.get_node_names_and_namespaces()
                  if name.startswith(GRAPH_NODE_PREFIXES)}
         names.discard('/' + probe.get_name())
-        found |= names
-        if found or time.monotonic() > deadline:
+        if names - found:
+            found |= names
+            new_at = time.monotonic()
+        now = time.monotonic()
+        if now > deadline or (new_at is not None and now - new_at > SETTLE_S):
             return sorted(found)
         mw.spin_once(probe, timeout_sec=0.05)
 
