@@ -247,7 +247,9 @@ def run_check(cfg, opts, log=print):
         state['checks'] = check_endpoints(probe, shape)
         watch = StampWatch(probe, cfg.scenario.step_s)
         watch.watch_aps(shape.n_aps)
-        injector = Injector(probe, shape, opts.run_id)
+        # run id 0 (not the run's): with the run's, a malformed raw snapshot sent before
+        # step 0 would set its sender's seq base in the readers that decode it later
+        injector = Injector(probe, shape)
         injector.wait_matched()
         state['sent'] = injector.send()
 
