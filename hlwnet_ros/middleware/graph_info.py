@@ -166,7 +166,7 @@ class GraphCache:
             for name, namespace in self._owner.get(gid) or unknown:
                 out.append(TopicEndpointInfo(node_name=name, node_namespace=namespace,
                                              topic_type=_ros_type(dds_type),
-                                             qos=ros_qos(endpoint_qos)))
+                                             qos=ros_qos(endpoint_qos), endpoint_gid=gid))
         return out
 
 
@@ -174,8 +174,9 @@ class TopicEndpointInfo(dict):
     """One endpoint, read as rclpy's ``TopicEndpointInfo`` or as a dict.
 
     Attributes under rclpy's names: ``node_name``, ``node_namespace``, ``topic_type``,
-    ``qos_profile`` (here a :class:`~hlwnet_ros.middleware.qos.QoS`, or ``None``); the same
-    values under the keys ``node_name``, ``node_namespace``, ``topic_type`` and ``qos``.
+    ``qos_profile`` (here a :class:`~hlwnet_ros.middleware.qos.QoS`, or ``None``) and
+    ``endpoint_gid`` (the DDS GUID); the same values under the keys ``node_name``,
+    ``node_namespace``, ``topic_type``, ``qos`` and ``endpoint_gid``.
     """
 
     __slots__ = ()
@@ -199,6 +200,11 @@ class TopicEndpointInfo(dict):
     def qos_profile(self):
         """The endpoint's QoS."""
         return self['qos']
+
+    @property
+    def endpoint_gid(self):
+        """The endpoint's DDS GUID (rclpy gives a list of bytes; here the GUID itself)."""
+        return self['endpoint_gid']
 
 
 def ros_qos(dds_qos) -> QoS:
