@@ -58,9 +58,14 @@ TARGET_MARKER_SHARE = 0.05
 
 
 def placeholder_msnn(folder, scenario) -> Path:
-    """Write four fixed-weight MSNN files (one per AP type) for timing runs; return the folder."""
+    """Write fixed-weight MSNN files for timing runs; return the folder.
+
+    One file per AP type under every label criterion (the same weights), so the default
+    criterion's file names are there whichever it is.
+    """
     import numpy as np
     from hlwnet_ros.learning.model_files import save_model
+    from hlwnet_ros.learning.msnn_labels import CRITERIA
     from hlwnet_ros.learning.msnn_features import FEATURES
     from hlwnet_ros.nodes.msnn_numpy import model_file
     rng = np.random.default_rng(2024)
@@ -68,11 +73,12 @@ def placeholder_msnn(folder, scenario) -> Path:
         arrays = {'w1': rng.normal(0, 0.3, (16, 3)), 'b1': rng.normal(0, 0.3, 16),
                   'w2': rng.normal(0, 0.5, (4, 16)), 'b2': rng.normal(0, 0.3, 4),
                   'w3': rng.normal(0, 0.8, (1, 4)), 'b3': np.array([-1.0])}
-        meta = {'kind': 'msnn', 'scenario_hash': scenario.physics_hash(),
-                'scenario_name': scenario.name, 'criterion': 'paper', 'ap_type': ap_type,
-                'features': list(FEATURES), 'output_scale_s': 2.0, 'min_interval_s': 0.01,
-                'max_interval_s': 2.0, 'placeholder': True}
-        save_model(model_file(folder, 'paper', ap_type), arrays, meta)
+        for criterion in CRITERIA:  # the same weights under each name
+            meta = {'kind': 'msnn', 'scenario_hash': scenario.physics_hash(),
+                    'scenario_name': scenario.name, 'criterion': criterion,
+                    'ap_type': ap_type, 'features': list(FEATURES), 'output_scale_s': 2.0,
+                    'min_interval_s': 0.01, 'max_interval_s': 2.0, 'placeholder': True}
+            save_model(model_file(folder, criterion, ap_type), arrays, meta)
     return Path(folder)
 
 

@@ -84,6 +84,9 @@ class RunOutcome:
 
 def write_params(cfg, opts: RunOptions, path: Path) -> None:
     """The ROS 2 params file of the run (shared values under ``/**``)."""
+    if opts.run_id is None:  # every writer of a params file (run_graph, run_here) draws one
+        from hlwnet_ros.nodes.run_params import new_run_id
+        opts.run_id = new_run_id()
     # realtime nodes keep wall clocks: room_sim paces by it, delayed replies wait on it
     shared = params_from_config(cfg, step_timeout_s=float(opts.step_timeout_s),
                                 expect_recorder=True, use_sim_time=opts.mode == 'lockstep',

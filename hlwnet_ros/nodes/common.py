@@ -59,9 +59,11 @@ class GraphNodeMixin:
         return None
 
     # --- the run id out, the checks in -----------------------------------------------------
-    def create_publisher(self, msg_type, topic, qos):
+    # rclpy's signatures pass through (rclpy.node.Node's own __init__ and TimeSource call
+    # these with keywords such as qos_profile= and callback_group=)
+    def create_publisher(self, msg_type, topic, *args, **kwargs):
         """The backend's publisher; each message also gets this run's ``run_id``."""
-        pub = super().create_publisher(msg_type, topic, qos)
+        pub = super().create_publisher(msg_type, topic, *args, **kwargs)
         run_id, publish = getattr(self, 'run_id', 0), pub.publish
 
         def stamped(msg):
@@ -71,19 +73,19 @@ class GraphNodeMixin:
         pub.publish = stamped
         return pub
 
-    def create_subscription(self, msg_type, topic, callback, qos, *, validate=None,
-                            raw=False):
+    def create_subscription(self, msg_type, topic, callback, *args, validate=None,
+                            raw=False, **kwargs):
         """The backend's subscription behind this node's :class:`SenderChecks`."""
         checks = getattr(self, 'checks', None)
         if checks is None:
-            return super().create_subscription(msg_type, topic, callback, qos,
-                                               validate=validate, raw=raw)
+            return super().create_subscription(msg_type, topic, callback, *args,
+                                               validate=validate, raw=raw, **kwargs)
         inner = callback
         if raw:
             accept = checks.raw_filter(topic, msg_type)
             if accept is None:
-                return super().create_subscription(msg_type, topic, callback, qos,
-                                                   validate=validate, raw=raw)
+                return super().create_subscription(msg_type, topic, callback, *args,
+                                                   validate=validate, raw=raw, **kwargs)
         else:
             check = checks.validator(topic, validate)
 
@@ -96,9 +98,10 @@ class GraphNodeMixin:
         def callback(msg):
             if accept(msg):
                 inner(msg)
-        return super().create_subscription(msg_type, topic, callback, qos, raw=raw)
+        return super().create_subscription(msg_type, topic, callback, *args, raw=raw,
+                                           **kwargs)
 
-    def create_service(self, srv_type, srv_name, callback):
+    def create_service(self, srv_type, srv_name, callback, *args, **kwargs):
         """The backend's service; a request of another run gets an empty (refusing) reply."""
         run_id = getattr(self, 'run_id', 0)
         checks = getattr(self, 'checks', None)
@@ -112,11 +115,11 @@ class GraphNodeMixin:
             if hasattr(response, 'run_id'):
                 response.run_id = run_id
             return response
-        return super().create_service(srv_type, srv_name, checked)
+        return super().create_service(srv_type, srv_name, checked, *args, **kwargs)
 
-    def create_client(self, srv_type, srv_name):
+    def create_client(self, srv_type, srv_name, *args, **kwargs):
         """The backend's client; each request also gets this run's ``run_id``."""
-        client = super().create_client(srv_type, srv_name)
+        client = super().create_client(srv_type, srv_name, *args, **kwargs)
         run_id, call = getattr(self, 'run_id', 0), client.call_async
 
         def stamped(request):
