@@ -99,13 +99,12 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
         # room_sim and the recorder wait for the graph as long as the orchestrator does
-        # (their own default, 120 s, would end a big graph --discovery-timeout allows)
-
-        def wait():  # a new mapping each time: PyYAML writes a shared one as an alias,
-            # which rcl's params-file parser refuses ("Will not support aliasing")
-            return {'ros__parameters': {'start_timeout_s': float(opts.discovery_timeout_s)}}
-        yaml.safe_dump({'/**': {'ros__parameters': shared}, f'/{topics.SIM_NODE}': wait(),
-                        f'/{topics.RECORDER_NODE}': wait()}, fh, sort_keys=False)
+        # (their own default, 120 s, would end a big graph --discovery-timeout allows); one
+        # mapping per node: PyYAML writes a shared one as an alias, which rcl refuses
+        waits = {f'/{node}': {'ros__parameters': {
+            'start_timeout_s': float(opts.discovery_timeout_s)}}
+            for node in (topics.SIM_NODE, topics.RECORDER_NODE)}
+        yaml.safe_dump({'/**': {'ros__parameters': shared}, **waits}, fh, sort_keys=False)
 
 
 def _foxglove_params(opts: RunOptions) -> dict:
@@ -184,10 +183,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
     from hlwnet_ros.output_folder import claim_run_folder
     claim_run_folder(out, overwrite=opts.overwrite, log=log)  # the first write of the run
     log_dir.mkdir(parents=True, exist_ok=True)
-    if opts.run_id is None:
-        from hlwnet_ros.nodes.run_params import new_run_id
-        opts.run_id = new_run_id()
-    write_params(cfg, opts, params_file)
+    write_params(cfg, opts, params_file)  # draws the run id unless opts has one
     _warm_map(cfg)
     if on_rclpy:
         _ros_environment(procs, out)

@@ -42,8 +42,6 @@ PREFIX_ENV = 'HLWNET_MSGS_PREFIX'
 RANGE_ENV = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PEERS_ENV = 'ROS_STATIC_PEERS'
 PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
-LOCALHOST_PARTICIPANTS = 32
-"""Participants that Fast DDS's ``LOCALHOST`` discovery range lets match on one host."""
 DOMAIN_PARTICIPANTS = (DOMAIN_GAIN - UNICAST_OFFSET) // PARTICIPANT_GAIN + 1
 """Participants one domain id holds before their ports reach the next domain's (120): RTPS
 unicast ports are 7400 + 250 * domain + 10 + 2 * participant index (+1 for user data),

@@ -64,13 +64,7 @@ class GraphNodeMixin:
     def create_publisher(self, msg_type, topic, *args, **kwargs):
         """The backend's publisher; each message also gets this run's ``run_id``."""
         pub = super().create_publisher(msg_type, topic, *args, **kwargs)
-        run_id, publish = getattr(self, 'run_id', 0), pub.publish
-
-        def stamped(msg):
-            if hasattr(msg, 'run_id'):
-                msg.run_id = run_id
-            publish(msg)
-        pub.publish = stamped
+        pub.publish = _stamping(pub.publish, getattr(self, 'run_id', 0))
         return pub
 
     def create_subscription(self, msg_type, topic, callback, *args, validate=None,
@@ -120,13 +114,7 @@ class GraphNodeMixin:
     def create_client(self, srv_type, srv_name, *args, **kwargs):
         """The backend's client; each request also gets this run's ``run_id``."""
         client = super().create_client(srv_type, srv_name, *args, **kwargs)
-        run_id, call = getattr(self, 'run_id', 0), client.call_async
-
-        def stamped(request):
-            if hasattr(request, 'run_id'):
-                request.run_id = run_id
-            return call(request)
-        client.call_async = stamped
+        client.call_async = _stamping(client.call_async, getattr(self, 'run_id', 0))
         return client
 
     def subscribe_topology(self) -> None:
@@ -186,3 +174,12 @@ def check_id(name: str, value: int, count: int, what: str) -> int:
         raise ConfigError(f'parameter {name} = {value} is not a valid {what}: it must be in '
                           f'[0, {count - 1}] (set it with --ros-args -p {name}:=K)')
     return value
+
+
+def _stamping(send, run_id: int):
+    """``send`` (a publish or a ``call_async``) that first puts ``run_id`` on what it sends."""
+    def stamped(msg):
+        if hasattr(msg, 'run_id'):
+            msg.run_id = run_id
+        return send(msg)
+    return stamped

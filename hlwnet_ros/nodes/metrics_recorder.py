@@ -76,9 +76,9 @@ class MetricsRecorder(GraphNodeMixin, Node):
         self._last_step_at = None
         self._last_message_at = time.monotonic()
         self._last_throughput_at = None
-        self._created_at = time.monotonic()
         """When the newest served step arrived: heartbeats keep ``_last_message_at`` fresh in
         realtime, so a simulator gone quiet is noticed by this one."""
+        self._created_at = time.monotonic()
         self._metrics_type = self.msg_type(topics.TYPES[topics.METRICS])
         self.metrics_pub = self.create_publisher(self._metrics_type, topics.METRICS,
                                                  topics.QOS[topics.METRICS])
@@ -238,16 +238,15 @@ class MetricsRecorder(GraphNodeMixin, Node):
                 self.get_logger().error(f'no served step within {self.start_timeout_s:g} s; '
                                         'writing what arrived')
                 self._finish(False, missing, lost)
-        elif idle > 2 * self.params.step_timeout_s + self.finish_timeout_s:
-            self.get_logger().error(f'nothing received for {idle:.0f} s; writing what arrived')
-            self._finish(False, missing, lost)
         elif time.monotonic() - self._last_throughput_at > \
                 2 * self.params.step_timeout_s + self.finish_timeout_s:
-            # the last step's throughput never came (lost, or room_sim gone) while realtime
-            # heartbeats go on: stop waiting for it
+            # by served steps, not by any message: realtime heartbeats go on while the last
+            # step's throughput never comes (lost, or room_sim gone); a throughput is a
+            # message too, so a graph gone silent ends here as well
             quiet_s = time.monotonic() - self._last_throughput_at
-            self.get_logger().error(f'no served step for {quiet_s:.0f} s (missing: '
-                                    f'{"; ".join(missing[:3])}); writing what arrived')
+            self.get_logger().error(f'no served step for {quiet_s:.0f} s (nothing at all for '
+                                    f'{idle:.0f} s; missing: {"; ".join(missing[:3])}); '
+                                    'writing what arrived')
             self._finish(False, missing, lost)
 
     def _frames_missing(self) -> list:
