@@ -51,6 +51,14 @@ def run_on_rclpy(cfg, out, domain):
     return json.loads((out / 'summary.json').read_text())
 
 
+def node_warnings(out, most=30) -> str:
+    """The warnings and errors in a run's node logs (what explains a diverging run)."""
+    lines = [f'{log.stem}: {line}' for log in sorted((out / 'logs').glob('*.log'))
+             for line in log.read_text(errors='replace').splitlines()
+             if line.startswith(('[WARN]', '[ERROR]'))]
+    return '\n'.join(lines[:most]) or 'no warnings in the node logs'
+
+
 @pytest.mark.parametrize('policy, interval, seed, ues', [
     ('sss-ttt', None, 11, 6), ('gt', 0.2, 12, 6), ('ms-atcnn', None, 13, 6),
     ('ms-atcnn', None, 1, 20)])
@@ -62,7 +70,7 @@ def test_lockstep_graph_on_rclpy_equals_the_engine(domain, tmp_path, msnn_dir, p
                     policy_options={'msnn_models': str(msnn_dir)}
                     if policy == 'ms-atcnn' else {})
     summary = run_on_rclpy(cfg, tmp_path / 'run', domain)
-    assert differences(summary, engine_summary(cfg)) == []
+    assert differences(summary, engine_summary(cfg)) == [], node_warnings(tmp_path / 'run')
     graph = summary['graph']
     assert graph['middleware']['backend'] == 'rclpy'
     assert graph['middleware']['rmw'] == 'rmw_fastrtps_cpp'

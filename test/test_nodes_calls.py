@@ -79,3 +79,62 @@ def test_on_busy_spans_the_calls_in_flight_including_one_sent_from_a_reply(mw):
     assert events == [True]
     assert ue.wait_for(lambda: len(answers) == 2, 5.0)
     assert answers == [0.5, 1.5] and events == [True, False] and not calls.busy
+
+
+def test_a_call_whose_reply_is_lost_is_sent_again_and_answered(mw):
+    """The server drops its first reply (its callback fails, so nothing is sent back): the
+    call goes out again after ``retry_s`` and its answer arrives; nothing is given up."""
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    seen = []
+
+    def answer_the_second(request, response):
+        seen.append(int(request.ue_id))
+        if len(seen) == 1:
+            raise RuntimeError('first reply lost')
+        response.ue_id, response.valid, response.interval_s = request.ue_id, True, 0.7
+        return response
+    ap.create_service(srv, '/ap_0/get_update_interval', answer_the_second)
+    calls = ServiceCalls(ue, timeout_s=10.0, retry_s=0.3)
+    calls.client(srv, '/ap_0/get_update_interval')
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
+    answers = []
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=4), answers.append)
+
+    def answered():
+        calls.poll()
+        return answers
+    assert ue.wait_for(answered, 8.0)
+    assert seen == [4, 4] and answers[0].interval_s == 0.7 and answers[0].ue_id == 4
+    assert calls.resends == 1 and calls.timeouts == 0 and not calls.busy
+
+
+def test_a_call_never_answered_is_resent_with_backoff_then_given_up(mw):
+    """No reply ever: sent again after 0.2 s, then 0.4 s later, ...; given up at 1.2 s.
+
+    Sends at 0, 0.2 and 0.6 s (the next would be at 1.4 s); a loaded host that stalls the
+    loop may skip one, but without the doubling there would be five.
+    """
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    seen = []
+
+    def never(request, response):
+        seen.append(int(request.ue_id))
+        raise RuntimeError('no reply')
+    ap.create_service(srv, '/ap_0/get_update_interval', never)
+    calls = ServiceCalls(ue, timeout_s=1.2, retry_s=0.2)
+    calls.client(srv, '/ap_0/get_update_interval')
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
+    answers = []
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=2), answers.append)
+
+    def ended():
+        calls.poll()
+        return answers
+    assert ue.wait_for(ended, 8.0)
+    assert answers == [None] and calls.timeouts == 1
+    assert 1 <= calls.resends <= 2
+    assert ue.wait_for(lambda: len(seen) == calls.resends + 1, 2.0)

@@ -58,6 +58,9 @@ class AccessPoint(GraphNodeMixin, Node):
         self.joining = {}
         """UE -> its commit (lockstep: step; realtime: wall ns) while a delay runs."""
         self.admitted = self.released = 0
+        self._answered = {}
+        """(service, UE) -> (handover id, response) of its last admission and release: a UE
+        that asks again (its reply was lost, :mod:`.calls`) gets the same answer."""
         self.next_step = 0
         self._told = 0
         """Realtime: the newest step the simulator announced (this AP's sim time)."""
@@ -120,6 +123,9 @@ class AccessPoint(GraphNodeMixin, Node):
     # --- services ---------------------------------------------------------------------
     def on_admit(self, request, response):
         """Admit a UE (first leg of a handover); no admission limit (as the engine)."""
+        again = self._repeated('admit', request)
+        if again is not None:
+            return again
         received_ns = time.time_ns()
         self._rt_catch_up()
         reason = self._admission_problem(request)
@@ -134,6 +140,15 @@ class AccessPoint(GraphNodeMixin, Node):
             self._commit(request, response, received_ns)
             self._rt_dirty = True
         response.n_attached = len(self.attached) + len(self.joining)
+        return self._remember('admit', request, response)
+
+    def _repeated(self, service: str, request):
+        """The answer already given to this handover's ``service`` request, or None."""
+        handover_id, response = self._answered.get((service, int(request.ue_id)), (None, None))
+        return response if handover_id == request.handover_id else None
+
+    def _remember(self, service: str, request, response):
+        self._answered[(service, int(request.ue_id))] = (request.handover_id, response)
         return response
 
     def _commit(self, request, response, received_ns: int) -> None:
@@ -182,6 +197,9 @@ class AccessPoint(GraphNodeMixin, Node):
 
     def on_release(self, request, response):
         """Let a UE go (last leg of a handover)."""
+        again = self._repeated('release', request)
+        if again is not None:
+            return again
         ue = int(request.ue_id)
         self._rt_catch_up()
         response.handover_id, response.ue_id = request.handover_id, request.ue_id
@@ -196,7 +214,7 @@ class AccessPoint(GraphNodeMixin, Node):
             response.old_ap_released_sim = (self.stamp_of(self._told) if self.params.realtime
                                             else request.release_sent_sim)
         response.n_attached = len(self.attached) + len(self.joining)
-        return response
+        return self._remember('release', request, response)
 
     def on_interval(self, request, response):
         """The next update interval of a UE hosted here, from this AP type's MSNN."""

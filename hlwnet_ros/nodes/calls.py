@@ -8,6 +8,14 @@ then waits, without blocking the loop, until the server is matched, and gives up
 timeout; a call to a server that was matched before and has gone fails at once (a lost AP
 must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
 drives the waits and timeouts.
+
+A call with no reply after ``retry_s`` is sent again (then after twice as long, and so on,
+until its deadline): Fast DDS drops a reply when the server has not yet matched the
+client's reply reader (it waits 100 ms for it), which on a loaded host happens to a client
+created just before its first call; giving up would put a timing-dependent fallback into a
+lockstep run that must equal the engine. The AP answers a repeated handover request with
+the answer it gave (:meth:`~hlwnet_ros.nodes.access_point.AccessPoint.on_admit`), and the
+update interval is a pure function of the request, so asking again changes nothing.
 """
 
 import time
@@ -20,6 +28,8 @@ class _Call:
         self.name, self.client, self.request = name, client, request
         self.on_done, self.deadline = on_done, deadline
         self.future = None
+        self.sent_at = self.resend_at = None
+        self.sends = 0
 
 
 class ServiceCalls:
@@ -33,15 +43,17 @@ class ServiceCalls:
             and waits before its first call until a reader of that topic (the recorder) is
             there, so the bag has every call; at most ``tap_grace_s`` after the server.
         tap_grace_s: seconds to wait for the recorder (a lost recorder stalls nothing).
+        retry_s: seconds without a reply before a call is sent again (doubling each time).
         on_busy: ``on_busy(True)`` when a call goes out with none in flight, ``on_busy(False)``
             when the last reply is in (or given up) and its ``on_done`` has run; e.g.
             :meth:`.priority.CallBoost.set`.
     """
 
     def __init__(self, node, timeout_s: float, introspect: bool = False,
-                 tap_grace_s: float = 2.0, on_busy=None):
+                 tap_grace_s: float = 2.0, on_busy=None, retry_s: float = 1.0):
         self.node = node
         self.timeout_s = timeout_s
+        self.retry_s = retry_s
         self.introspect = introspect
         self.tap_grace_s = tap_grace_s
         self._server_ready_at = {}
@@ -53,6 +65,8 @@ class ServiceCalls:
         self._was_busy = False
         self.timeouts = 0
         """Calls given up."""
+        self.resends = 0
+        """Calls sent again for want of a reply."""
 
     def client(self, srv_type, name):
         """The client of service ``name`` (created on first use)."""
@@ -103,9 +117,15 @@ class ServiceCalls:
     def _send(self, call) -> None:
         if not self._in_flight:
             self._busy_changed(True)
-        call.future = call.client.call_async(call.request)
         self._in_flight.append(call)
-        call.future.add_done_callback(lambda f: self._finish(call, f))
+        self._transmit(call)
+
+    def _transmit(self, call) -> None:
+        call.future = future = call.client.call_async(call.request)
+        call.sent_at = time.monotonic()
+        call.resend_at = call.sent_at + self.retry_s * 2 ** call.sends
+        call.sends += 1
+        future.add_done_callback(lambda f: self._finish(call, f))
 
     def _busy_changed(self, busy: bool) -> None:
         if self._on_busy is not None and busy != self._was_busy:
@@ -118,8 +138,8 @@ class ServiceCalls:
             self._busy_changed(False)
 
     def _finish(self, call, future) -> None:
-        if call not in self._in_flight:
-            return  # already given up
+        if call not in self._in_flight or future is not call.future:
+            return  # already given up, or sent again
         self._in_flight.remove(call)
         try:
             response = future.result()
@@ -147,6 +167,13 @@ class ServiceCalls:
                 call.client.remove_pending_request(call.future)
                 self._give_up(call)
                 self._settle()
+            elif now > call.resend_at:
+                self.resends += 1
+                self.node.get_logger().warn(
+                    f'{call.name}: no reply in {now - call.sent_at:.1f} s; asking again',
+                    throttle_duration_sec=5.0)
+                call.client.remove_pending_request(call.future)
+                self._transmit(call)
 
     def _give_up(self, call) -> None:
         self.timeouts += 1
