@@ -35,13 +35,13 @@ join = admit_t.Request(handover_id=7, step=0, ue_id=0, from_ap=-1, to_ap=3,
 first, again = ask(admit, join), ask(admit, join)
 out['admit'] = [first.accepted, again.accepted, first.n_attached, again.n_attached,
                 first.ap_received.nanosec == again.ap_received.nanosec
-                and first.ap_received.sec == again.ap_received.sec, ap.admitted]
+                and first.ap_received.sec == again.ap_received.sec, ap.members.admitted]
 leave = release_t.Request(handover_id=8, step=1, ue_id=0, ap_id=3, new_ap=5)
 first, again = ask(release, leave), ask(release, leave)
-out['release'] = [first.released, again.released, again.n_attached, ap.released]
+out['release'] = [first.released, again.released, again.n_attached, ap.members.released]
 other = admit_t.Request(handover_id=9, step=2, ue_id=0, from_ap=-1, to_ap=3,
                         rate_mbps=10.0, sinr_db=20.0)
-out['new_admit'] = [ask(admit, other).accepted, ap.admitted]
+out['new_admit'] = [ask(admit, other).accepted, ap.members.admitted]
 print(json.dumps(out))
 mw.shutdown()
 '''

@@ -183,6 +183,8 @@ def test_rclpy_discovery_stays_on_this_host(tmp_path):
     profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE']).read_text()
     assert '<address>127.0.0.1</address>' in profile and '<maxInitialPeersRange>150' in profile
     assert '<useBuiltinTransports>false' in profile and 'SHM' not in profile
+    # Fast DDS's default of 100 port tries left the 102nd process of a host deaf
+    assert '<mutation_tries>150</mutation_tries>' in profile
     # a node process started with it (participants unknown) keeps it
     child = dict(env)
     assert ros_env.apply_discovery(child) == 'profile' and child == env

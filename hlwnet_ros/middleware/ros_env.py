@@ -16,7 +16,8 @@ A process that uses them needs, from its start:
   node, ``doctor``) gets ROS's own ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. A graph's
   processes get a generated Fast DDS profile of the same scope: UDPv4 on 127.0.0.1 only
   with room for 150 participant ports, 127.0.0.1 as the initial peer, no multicast
-  (ROS2_INTEROP.md section 0), and **no shared-memory transport**. LOCALHOST holds only 32
+  (ROS2_INTEROP.md section 0), ``mutation_tries`` raised to the same 150, and **no
+  shared-memory transport**. LOCALHOST holds only 32
   participants (measured: exactly 32 of 68 matched), and it brings Fast DDS's SHM
   transport, which a graph cannot afford: a node killed while it held an SHM port's
   interprocess mutex left the orchestrator blocked for good in
@@ -25,6 +26,13 @@ A process that uses them needs, from its start:
   lockstep graph ran 23.7 and 20.7 steps/s against 20.7 and 24.9 with LOCALHOST (two
   interleaved pairs, same busy host): no cost measured. A node process keeps the
   profile the orchestrator chose (it cannot count the graph).
+
+  ``mutation_tries``: every process's first participant starts from participant id 0 and
+  takes the first free metatraffic port above it, trying at most ``mutation_tries`` ports
+  (Fast DDS's default 100; eProsima/Fast-DDS issues 324 and 6359). So the 102nd process of
+  a host binds no discovery port and is deaf: measured, of 110 plain rclpy processes on one
+  domain 101 bound one, and a 100-UE graph (120 processes) never discovered ue_82 and up
+  in 12 minutes.
 """
 
 import glob
@@ -47,7 +55,8 @@ DOMAIN_PARTICIPANTS = (DOMAIN_GAIN - UNICAST_OFFSET) // PARTICIPANT_GAIN + 1
 unicast ports are 7400 + 250 * domain + 10 + 2 * participant index (+1 for user data),
 so index 120 would take the next domain's discovery port."""
 PROFILE_PARTICIPANTS = 150
-"""``maxInitialPeersRange`` of the generated profile: participant ports probed on 127.0.0.1."""
+"""``maxInitialPeersRange`` of the generated profile (participant ports probed on 127.0.0.1)
+and its ``mutation_tries`` (ports a participant tries for its own)."""
 REPO = Path(__file__).resolve().parents[2]
 PROFILE_NAME = 'fastdds_loopback.xml'
 """File name of the generated profile (in a run's ``dds/`` or a per-user temp folder)."""
@@ -73,6 +82,7 @@ LOOPBACK_PROFILE = f'''<?xml version="1.0" encoding="UTF-8"?>
       <useBuiltinTransports>false</useBuiltinTransports>
       <builtin>
         <metatrafficUnicastLocatorList><locator/></metatrafficUnicastLocatorList>
+        <mutation_tries>{PROFILE_PARTICIPANTS}</mutation_tries>
         <initialPeersList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </initialPeersList>

@@ -31,6 +31,7 @@ from hlwnet_ros.middleware import Node
 from hlwnet_ros.middleware.clock import from_msg, to_msg, wall_msg
 from hlwnet_ros.middleware.qos import RELIABLE
 from hlwnet_ros.network.allocation import pf_shares
+from hlwnet_ros.network.ap_membership import OK, ApMembership
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
 from hlwnet_ros.nodes.conversions import decode, f64_seq, i32_seq
@@ -54,13 +55,8 @@ class AccessPoint(GraphNodeMixin, Node):
             'ap_id', -1, 'index of this AP (0-based; the WiFi AP is the last)').value,
             params.n_aps, 'AP index')
         self.ap_type = int(ap_types(params.scenario)[self.ap_id])
-        self.attached = set()
-        self.joining = {}
-        """UE -> its commit (lockstep: step; realtime: wall ns) while a delay runs."""
-        self.admitted = self.released = 0
-        self._answered = {}
-        """(service, UE) -> (handover id, response) of its last admission and release: a UE
-        that asks again (its reply was lost, :mod:`.calls`) gets the same answer."""
+        self.members = ApMembership(self.ap_id, params.n_ues)
+        """Who this AP serves (the pure core: admissions, releases, commits)."""
         self.next_step = 0
         self._told = 0
         """Realtime: the newest step the simulator announced (this AP's sim time)."""
@@ -123,60 +119,51 @@ class AccessPoint(GraphNodeMixin, Node):
     # --- services ---------------------------------------------------------------------
     def on_admit(self, request, response):
         """Admit a UE (first leg of a handover); no admission limit (as the engine)."""
-        again = self._repeated('admit', request)
+        ue = int(request.ue_id)
+        again = self.members.repeated('admit', ue, request.handover_id)
         if again is not None:
             return again
         received_ns = time.time_ns()
         self._rt_catch_up()
-        reason = self._admission_problem(request)
+        problem = self.members.admission_problem(ue, int(request.to_ap), request.rate_mbps,
+                                                 request.sinr_db)
         response.handover_id, response.ue_id, response.ap_id = (
             request.handover_id, request.ue_id, self.ap_id)
         response.ap_received = to_msg(received_ns, self._time_type)
         response.ap_received_sim = self._sim_received(request)
-        response.accepted = reason == response.REASON_OK
-        response.reason = reason
+        response.accepted = problem == OK
+        response.reason = getattr(response, 'REASON_' + problem.upper())
         if response.accepted:
-            self.admitted += 1
-            self._commit(request, response, received_ns)
+            self.members.admit(ue, self._commit(request, response, received_ns))
             self._rt_dirty = True
-        response.n_attached = len(self.attached) + len(self.joining)
-        return self._remember('admit', request, response)
+        response.n_attached = self.members.n_attached
+        return self.members.remember('admit', ue, request.handover_id, response)
 
-    def _repeated(self, service: str, request):
-        """The answer already given to this handover's ``service`` request, or None."""
-        handover_id, response = self._answered.get((service, int(request.ue_id)), (None, None))
-        return response if handover_id == request.handover_id else None
-
-    def _remember(self, service: str, request, response):
-        self._answered[(service, int(request.ue_id))] = (request.handover_id, response)
-        return response
-
-    def _commit(self, request, response, received_ns: int) -> None:
-        """Attach the UE now, or book its commit after the backhaul delay."""
-        ue, p = int(request.ue_id), self.params
+    def _commit(self, request, response, received_ns: int):
+        """Fill the reply's commit; the commit step or wall ns, or None for at once."""
+        p = self.params
         delay = 0.0
         if request.from_ap >= 0:  # an initial association is not delayed
             delay = handover_delay_s(p.signalling_delay_s, p.signalling_jitter_s, p.seed,
                                      self.ap_id, int(request.handover_id))
         response.commit_step = int(request.step)
         if delay <= 0.0:
-            self.attached.add(ue)
             response.ap_committed = wall_msg(self)
             response.ap_committed_sim = response.ap_received_sim
-        elif p.realtime:
+            return None
+        if p.realtime:
             at_ns = received_ns + int(round(delay * 1e9))
-            self.joining[ue] = at_ns
             if self.rt_event_driven:
                 self._rt_wake_at(delay)
             response.ap_committed = to_msg(at_ns, self._time_type)
             sim_ns = from_msg(response.ap_received_sim) + int(round(delay * p.rtf * 1e9))
             response.ap_committed_sim = to_msg(sim_ns, self._time_type)
-        else:
-            step = commit_step(int(request.step), delay, p.step_s)
-            self.joining[ue] = step
-            response.commit_step = step
-            response.ap_committed = wall_msg(self)
-            response.ap_committed_sim = self.stamp_of(step)
+            return at_ns
+        step = commit_step(int(request.step), delay, p.step_s)
+        response.commit_step = step
+        response.ap_committed = wall_msg(self)
+        response.ap_committed_sim = self.stamp_of(step)
+        return step
 
     def _sim_received(self, request):
         """Sim time of a request's arrival: lockstep messages take no sim time."""
@@ -184,37 +171,22 @@ class AccessPoint(GraphNodeMixin, Node):
             return self.stamp_of(self._told)
         return request.request_sent_sim
 
-    def _admission_problem(self, request) -> int:
-        resp = self._admit_type.Response
-        if not 0 <= request.ue_id < self.params.n_ues:
-            return resp.REASON_UNKNOWN_UE
-        if request.to_ap != self.ap_id:
-            return resp.REASON_WRONG_AP
-        if not (math.isfinite(request.rate_mbps) and request.rate_mbps > 0
-                and math.isfinite(request.sinr_db)):
-            return resp.REASON_INVALID
-        return resp.REASON_OK
-
     def on_release(self, request, response):
         """Let a UE go (last leg of a handover)."""
-        again = self._repeated('release', request)
+        ue = int(request.ue_id)
+        again = self.members.repeated('release', ue, request.handover_id)
         if again is not None:
             return again
-        ue = int(request.ue_id)
         self._rt_catch_up()
         response.handover_id, response.ue_id = request.handover_id, request.ue_id
-        here = ue in self.attached or ue in self.joining
-        response.released = request.ap_id == self.ap_id and here
+        response.released = self.members.release(ue, int(request.ap_id))
         if response.released:
-            self.attached.discard(ue)
-            self.joining.pop(ue, None)
-            self.released += 1
             self._rt_dirty = True
             response.old_ap_released = wall_msg(self)
             response.old_ap_released_sim = (self.stamp_of(self._told) if self.params.realtime
                                             else request.release_sent_sim)
-        response.n_attached = len(self.attached) + len(self.joining)
-        return self._remember('release', request, response)
+        response.n_attached = self.members.n_attached
+        return self.members.remember('release', ue, request.handover_id, response)
 
     def on_interval(self, request, response):
         """The next update interval of a UE hosted here, from this AP type's MSNN."""
@@ -318,26 +290,17 @@ class AccessPoint(GraphNodeMixin, Node):
             self._rt_dirty = True
         self.one_shot_timer(delay_s, fire)
 
-    def _commit_due(self, step: int) -> None:
-        """Attach the joining UEs whose commit has come (step, or wall time in realtime)."""
-        if not self.joining:
-            return
-        now = time.time_ns() if self.params.realtime else step
-        for ue in [u for u, at in self.joining.items() if at <= now]:
-            del self.joining[ue]
-            self.attached.add(ue)
-
     def _try_publish(self) -> None:
         step = self._pending_step
         if step is None or (self.pf and step not in self._snapshots):
             return
-        self._commit_due(step)
-        ues = np.array(sorted(self.attached), dtype=np.int32)
+        self.members.commit_due(time.time_ns() if self.params.realtime else step)
+        ues = self.members.members()
         shares = self._shares(step, ues)
         self.state_pub.publish(self._state_type(
             stamp=self.stamp_of(step), step=step, ap_id=self.ap_id, ap_type=self.ap_type,
             n_attached=len(ues), attached_ues=i32_seq(ues), time_share=f64_seq(shares),
-            handovers_admitted=self.admitted, handovers_released=self.released))
+            handovers_admitted=self.members.admitted, handovers_released=self.members.released))
         self._pending_step = None
         self.next_step = step + 1
         self._snapshots = {s: m for s, m in self._snapshots.items() if s > step}

@@ -27,8 +27,9 @@ import time
 
 import numpy as np
 
-from hlwnet_ros.engine.scheduler import lag_steps, round_steps
+from hlwnet_ros.engine.scheduler import lag_steps
 from hlwnet_ros.middleware import Node
+from hlwnet_ros.network.decision_queue import DecisionQueue
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.calls import ServiceCalls
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
@@ -65,12 +66,10 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         """The step this agent works on next."""
         self.host = -1
         """Host AP as signalled to the APs (-1 before the initial association)."""
-        self.next_due = 0
-        self._pending = []
+        self.decisions = DecisionQueue(
+            params.step_s, params.interval_steps if self.schedule == 'network' else None)
+        """When this UE decides and which handovers its decisions start (the pure core)."""
         self._host_before = -1
-        self._targets = []
-        """Hosts still to hand over to, in order (only the newest while one is pending)."""
-        self._submitted = 0
         self._inputs = {}
         self._busy = False
         self._ready = False
@@ -178,21 +177,20 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         j = int(msg.ue_id)
         if j != self.ue:
             self._reports[j] = feedback_row(msg)
-            self._others_due[j] = int(msg.step) + self._interval_steps(msg.next_interval_s)
+            self._others_due[j] = int(msg.step) + self.decisions.interval_steps(
+                msg.next_interval_s)
             if not self.realtime:  # realtime decides on whatever reports have arrived
                 self._try_start()
 
     # --- the step -----------------------------------------------------------------------
     def due(self, step: int) -> bool:
         """Whether this UE decides at ``step`` (the engine's schedule)."""
-        if self.schedule == 'network':
-            return step % self.params.interval_steps == 0
-        return step >= self.next_due
+        return self.decisions.due(step)
 
-    def _interval_steps(self, interval_s) -> int:
-        if self.schedule == 'network':
-            return self.params.interval_steps
-        return int(max(1, round_steps(interval_s, self.params.step_s)))
+    @property
+    def next_due(self) -> int:
+        """The next step this UE decides at (its own schedule)."""
+        return self.decisions.next_due
 
     def _inputs_complete(self) -> bool:
         if 'channel' not in self._inputs:
@@ -316,10 +314,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         """Book the decision, report it, then land what is due."""
         if effect is None:
             effect = n + lag_steps(self._delay_s(runtime_s), self.params.step_s)
-        self.next_due = n + self._interval_steps(interval_s)
-        self._pending.append((effect, self._submitted, host))
-        self._submitted += 1
-        self._pending.sort()
+        self.decisions.book(n, host, interval_s, effect)
         self._publish_feedback(n, self._inputs['channel'], host, interval_s, runtime_s, effect)
         self._land(n)
 
@@ -344,30 +339,27 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         if self.realtime:
             self.rt_land(n)
             return
-        landed = [host for effect, _, host in self._pending if effect <= n]
-        self._pending = [p for p in self._pending if p[0] > n]
+        landed = self.decisions.land(n)
         channel = self._inputs['channel']
         if self.host < 0:  # step 0: associate with the final landed host, else SSS's
             landed = [landed[-1] if landed else int(channel.host_ap)]
         elif channel.host_ap != self._host_before:
             self.get_logger().warn(f'step {n}: the simulator has host {channel.host_ap}, '
                                    f'the APs {self._host_before}', throttle_duration_sec=5.0)
-        self._targets += landed
+        self.decisions.queue(landed, handover_busy=False)  # _signal_next keeps the newest
         self._signal_next(n)
 
     def _signal_next(self, n) -> None:
         """Hand over to each target in turn (an unchanged host needs no signalling)."""
         if self.signalling.busy:  # pending until its commit step: only the newest waits
-            self._targets = self._targets[-1:]
+            self.decisions.keep_newest()
             self._finish_step(n)
             return
-        while self._targets and self._targets[0] == self.host:
-            self._targets.pop(0)
-        if not self._targets:
+        target = self.decisions.next_target(self.host)
+        if target is None:
             self._finish_step(n)
             return
-        self._handover(n, self._targets.pop(0), self._inputs['channel'],
-                       lambda: self._signal_next(n))
+        self._handover(n, target, self._inputs['channel'], lambda: self._signal_next(n))
 
     def _handover(self, n, target, channel, then) -> None:
         """Start the handover to ``target``; ``then()`` when it ended or turned pending."""

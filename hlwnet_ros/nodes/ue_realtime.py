@@ -187,30 +187,25 @@ class RealtimeAgentMixin:
 
     def rt_land(self, n: int) -> None:
         """Land the decision of step ``n`` now, start its handover, finish the step."""
-        landed = [host for effect, _, host in self._pending if effect <= n]
-        self._pending = [p for p in self._pending if p[0] > n]
-        if self.host < 0 and not self.signalling.busy and not self._targets:
+        landed = self.decisions.land(n)
+        if self.host < 0 and not self.signalling.busy and not self.decisions.targets:
             landed = [landed[-1] if landed else int(self._inputs['channel'].host_ap)]
-        self._rt_queue(landed)
+        self.decisions.queue(landed, self.signalling.busy)
         self.rt_signal()
         self._rt_finish(n, decided=bool(landed))
-
-    def _rt_queue(self, targets) -> None:
-        self._targets += list(targets)
-        if self.signalling.busy:
-            self._targets = self._targets[-1:]
 
     def rt_signal(self) -> None:
         """Start the next handover unless one is in flight (it calls back when done)."""
         if self.signalling.busy:
-            self._targets = self._targets[-1:]
+            self.decisions.keep_newest()
             return
-        while self._targets and self._targets[0] == self.host:
-            self._targets.pop(0)
-        if not self._targets or self._rt_latest is None:
+        if self._rt_latest is None:
+            return
+        target = self.decisions.next_target(self.host)
+        if target is None:
             return
         channel = self._rt_latest
-        self._handover(int(channel.step), self._targets.pop(0), channel, self.rt_signal)
+        self._handover(int(channel.step), target, channel, self.rt_signal)
 
     def _rt_finish(self, n: int, decided: bool) -> None:
         self._rt_done = n
