@@ -82,8 +82,10 @@ def test_on_busy_spans_the_calls_in_flight_including_one_sent_from_a_reply(mw):
 
 
 def test_a_call_whose_reply_is_lost_is_sent_again_and_answered(mw):
-    """The server drops its first reply (its callback fails, so nothing is sent back): the
-    call goes out again after ``retry_s`` and its answer arrives; nothing is given up."""
+    """A lost first reply: the call goes out again after ``retry_s`` and is answered.
+
+    The server's callback fails the first time, so nothing is sent back; nothing is given up.
+    """
     srv = mw.get_service_type(INTERVAL)
     ue = mw.Node('ue_0', argv=[])
     ap = mw.Node('ap_0', argv=[])
@@ -138,3 +140,39 @@ def test_a_call_never_answered_is_resent_with_backoff_then_given_up(mw):
     assert answers == [None] and calls.timeouts == 1
     assert 1 <= calls.resends <= 2
     assert ue.wait_for(lambda: len(seen) == calls.resends + 1, 2.0)
+
+
+def test_once_replies_came_a_lost_one_is_asked_again_after_a_few_reply_times(mw):
+    """Once replies came, a lost one is asked again after a few reply times, not 5 s.
+
+    The resend timer follows the replies' smoothed time (here milliseconds): a lockstep
+    graph waits for every lost reply.
+    """
+    import time
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    seen = []
+
+    def drop_the_second(request, response):
+        seen.append(int(request.ue_id))
+        if len(seen) == 2:
+            raise RuntimeError('reply lost')
+        response.ue_id, response.valid, response.interval_s = request.ue_id, True, 0.1
+        return response
+    ap.create_service(srv, '/ap_0/get_update_interval', drop_the_second)
+    calls = ServiceCalls(ue, timeout_s=20.0, retry_s=5.0)
+    calls.client(srv, '/ap_0/get_update_interval')
+    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
+    answers = []
+
+    def answered():
+        calls.poll()
+        return answers
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=1), answers.append)
+    assert ue.wait_for(answered, 5.0) and calls.reply_s is not None
+    answers.clear()
+    t0 = time.monotonic()
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=2), answers.append)
+    assert ue.wait_for(answered, 10.0)
+    assert time.monotonic() - t0 < 4.0 and calls.resends == 1 and seen == [1, 2, 2]

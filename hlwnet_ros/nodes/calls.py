@@ -20,6 +20,12 @@ update interval is a pure function of the request, so asking again changes nothi
 
 import time
 
+MIN_RETRY_S = 0.1
+"""The shortest wait for a reply before a call is sent again, s."""
+SERVER_CHECK_S = 0.5
+"""How often :meth:`ServiceCalls.poll` asks whether the servers of its calls are there, s
+(a graph query); a call in flight is asked about only once it is that old."""
+
 
 class _Call:
     """One call: where it goes, what it sends, what to do with the answer."""
@@ -43,7 +49,11 @@ class ServiceCalls:
             and waits before its first call until a reader of that topic (the recorder) is
             there, so the bag has every call; at most ``tap_grace_s`` after the server.
         tap_grace_s: seconds to wait for the recorder (a lost recorder stalls nothing).
-        retry_s: seconds without a reply before a call is sent again (doubling each time).
+        retry_s: at most this many seconds without a reply before a call is sent again
+            (doubling each time); once replies came, four times their smoothed time (as
+            TCP's retransmission timer), at least :data:`MIN_RETRY_S`: in a composed graph
+            a reply takes milliseconds and every lost one holds the lockstep up, on a loaded
+            host with 119 processes one took 0.4 s.
         on_busy: ``on_busy(True)`` when a call goes out with none in flight, ``on_busy(False)``
             when the last reply is in (or given up) and its ``on_done`` has run; e.g.
             :meth:`.priority.CallBoost.set`.
@@ -63,10 +73,13 @@ class ServiceCalls:
         self._seen_ready = set()
         self._on_busy = on_busy
         self._was_busy = False
+        self._looked_at = -SERVER_CHECK_S
         self.timeouts = 0
         """Calls given up."""
         self.resends = 0
         """Calls sent again for want of a reply."""
+        self.reply_s = None
+        """Smoothed time from sending a call to its reply, s (``None`` before the first)."""
 
     def client(self, srv_type, name):
         """The client of service ``name`` (created on first use)."""
@@ -123,7 +136,7 @@ class ServiceCalls:
     def _transmit(self, call) -> None:
         call.future = future = call.client.call_async(call.request)
         call.sent_at = time.monotonic()
-        call.resend_at = call.sent_at + self.retry_s * 2 ** call.sends
+        call.resend_at = call.sent_at + self._retry_after() * 2 ** call.sends
         call.sends += 1
         future.add_done_callback(lambda f: self._finish(call, f))
 
@@ -137,10 +150,17 @@ class ServiceCalls:
         if not self._in_flight:
             self._busy_changed(False)
 
+    def _retry_after(self) -> float:
+        if self.reply_s is None:
+            return self.retry_s
+        return min(self.retry_s, max(MIN_RETRY_S, 4.0 * self.reply_s))
+
     def _finish(self, call, future) -> None:
         if call not in self._in_flight or future is not call.future:
             return  # already given up, or sent again
         self._in_flight.remove(call)
+        took = time.monotonic() - call.sent_at
+        self.reply_s = took if self.reply_s is None else 0.875 * self.reply_s + 0.125 * took
         try:
             response = future.result()
         except Exception:  # noqa: BLE001 - a failed call reads as no answer
@@ -149,11 +169,21 @@ class ServiceCalls:
         self._settle()
 
     def poll(self) -> None:
-        """Send calls whose server became ready; give up late ones and orphaned ones."""
+        """Send calls whose server became ready; give up late ones and orphaned ones.
+
+        Whether a server is there is a graph query (``service_is_ready``: 70 % of a composed
+        100-UE graph's process time when asked on every poll, i.e. after every callback),
+        so it is asked at most every :data:`SERVER_CHECK_S`, and for a call in flight only
+        once it is that old (a lost AP is still noticed within a second); deadlines and
+        resends are checked on every poll.
+        """
         now = time.monotonic()
+        look = now - self._looked_at >= SERVER_CHECK_S
+        if look:
+            self._looked_at = now
         waiting, self._waiting = self._waiting, []
         for call in waiting:
-            if self._ready(call):
+            if look and self._ready(call):
                 self._send(call)
             elif now > call.deadline:
                 self._give_up(call)
@@ -162,7 +192,9 @@ class ServiceCalls:
         for call in list(self._in_flight):
             if call.future.done():
                 continue
-            if now > call.deadline or not call.client.service_is_ready():
+            orphaned = look and now - call.sent_at > SERVER_CHECK_S and \
+                not call.client.service_is_ready()
+            if now > call.deadline or orphaned:
                 self._in_flight.remove(call)
                 call.client.remove_pending_request(call.future)
                 self._give_up(call)

@@ -11,6 +11,7 @@ writing the summary) sets ``exit_code``, which ends the process once every node 
 import gc
 import signal
 import sys
+import time
 import traceback
 
 from hlwnet_ros.errors import HlwnetError
@@ -22,6 +23,14 @@ SPIN_S = 0.25
 wall-clock deadlines of seconds (barrier and service timeouts); every idle wake-up costs a
 process ~0.1 ms of CPU on a shared 2-core host, which is ~10 % of a 69-process lockstep run
 at 0.05 s (wall timers, e.g. realtime pacing, wake the loop on time regardless)."""
+
+
+TICK_EVERY_S = 0.002
+"""Lockstep, several nodes in one process: the shortest time between two rounds of ``tick``.
+rclpy's executors run one callback per ``spin_once``; a tick of all 119 nodes of a composed
+100-UE graph after each one took most of the process's time (py-spy), and in lockstep the
+callbacks drive every step (ticks only check deadlines of seconds). Realtime ticks do the
+step's work (:mod:`.ue_realtime`), so there every spin is followed by one."""
 
 
 def _raise_interrupt(signum, frame):
@@ -40,12 +49,20 @@ def spin_nodes(nodes, *, until_done=True) -> int:
     """Spin ``nodes`` (sharing one process) until they finish or the process is stopped."""
     import hlwnet_ros.middleware as mw
     first = nodes[0]
+    every = 0.0 if len(nodes) == 1 or any(
+        getattr(getattr(n, 'params', None), 'realtime', False) for n in nodes) else TICK_EVERY_S
+    ticks = [t for t in (getattr(n, 'tick', None) for n in nodes) if t is not None]
+    ticked = 0.0
+    wait = SPIN_S
     while True:
-        mw.spin_once(first, timeout_sec=SPIN_S)
-        for node in nodes:
-            tick = getattr(node, 'tick', None)
-            if tick is not None:
-                tick()
+        mw.spin_once(first, timeout_sec=wait)
+        now = time.monotonic()
+        if now - ticked < every:  # no round yet, but no long wait before it either
+            wait = every - (now - ticked)  # (room_sim closes a phase in its tick)
+            continue
+        ticked, wait = now, SPIN_S
+        for tick in ticks:
+            tick()
         code = _exit_code(nodes) if until_done else None
         if code is not None:
             return code
