@@ -6,19 +6,24 @@ engine's for the same seed (which a clean graph run equals, test_graph_equality)
 lost message and no node lost, while every injected sample is dropped and counted.
 """
 
+import json
 import os
 import re
 import subprocess
 import sys
 import time
 
+from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.equality import differences, engine_summary
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
+from hlwnet_ros.middleware import backend_name
+from hlwnet_ros.middleware.qos import RELIABLE
 from hlwnet_ros.nodes import topics as T
+from hlwnet_ros.nodes.conversions import SEQ_OFFSET, STEP_OFFSET
 from hlwnet_ros.scenario import load_scenario
 
-from graph_injector import NODE, Injector
+from graph_injector import NODE, Injector, _with_u64
 
 EVERY_BACKEND = True
 """Each test that takes ``domain`` runs on every available middleware backend."""
@@ -144,3 +149,86 @@ def test_a_foreign_writer_stops_the_run(domain, tmp_path):
     message = outcome.message
     assert "'plain_rclpy_writer'" in message and T.STEP_DONE in message, message
     assert 'GID' in message and 'GID ?' not in message, message
+
+
+class Impostor:
+    """An ``on_discovered`` hook: a node named ``ue_0`` (in the orchestrator's process).
+
+    Made once step ``at_step`` is served; as soon as room_sim and the recorder read its
+    writers (before the writer watch has seen them twice, on Cyclone DDS) it sends ue_0's
+    last real UeFeedback and StepDone again, from its own writers, with the run's id, the
+    next step and a ``seq`` far above the true sender's: accepted, each would set ue_0's
+    ``seq`` base out of the true agent's reach.
+    """
+
+    def __init__(self, state, at_step=3):
+        self.state, self.at_step = state, at_step
+        self.captured = {}
+        self.pubs = None
+
+    def __call__(self, probe):
+        import hlwnet_ros.middleware as mw
+        self.mw = mw
+        self.cls = {t: mw.get_message_type(T.TYPES[t]) for t in (T.FEEDBACK, T.STEP_DONE)}
+        for topic, c in self.cls.items():
+            probe.create_subscription(c, topic, self._capture(topic), RELIABLE(10), raw=True)
+        probe.create_subscription(mw.get_message_type(T.TYPES[T.THROUGHPUT]), T.THROUGHPUT,
+                                  self._on_step, T.RECORDER_QOS)
+        self.state['sent'] = 0
+
+    def _capture(self, topic):
+        def keep(data):  # ue_0's own: UeFeedback.ue_id (36) or StepDone role UE (36), id (40)
+            data = bytes(data)
+            mine = data[36:40] == bytes(4) if topic == T.FEEDBACK else \
+                data[36] == 1 and data[40:44] == bytes(4)
+            if mine:
+                self.captured[topic] = data
+        return keep
+
+    def _on_step(self, msg):
+        if msg.step < self.at_step or self.state['sent'] or len(self.captured) < len(self.cls):
+            return
+        if self.pubs is None:
+            self.node = self.mw.Node(T.ue_node(0), argv=[])
+            self.pubs = {t: self.node.create_publisher(c, t, T.QOS[t])
+                         for t, c in self.cls.items()}
+        if any(p.get_subscription_count() < 2 for p in self.pubs.values()):
+            return
+        for topic, data in self.captured.items():
+            data = _with_u64(data, SEQ_OFFSET, 2 ** 40)
+            self.pubs[topic].publish_raw(_with_u64(data, STEP_OFFSET, int(msg.step) + 1))
+            self.state['sent'] += 1
+
+
+def test_an_impostor_under_a_graph_node_name_is_dropped_and_stops_the_run(domain, tmp_path):
+    """A node named ue_0 in another participant: its samples never count; rc 3 naming it.
+
+    On Cyclone DDS the nodes drop them (reason ``writer``: not a writer the true ue_0
+    announced), so ue_0's ``seq`` base stays its own and no sample of ue_0 is refused for
+    its order; on both backends the writer watch stops the run (ue_0 writing from a
+    second participant).
+    """
+    state = {}
+    cfg = _cfg(duration_s=20.0)
+    opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=10.0, markers=False,
+                      on_discovered=Impostor(state))
+    started = time.monotonic()
+    outcome = run_graph(cfg, opts, log=lambda text: None)
+    cyclone = backend_name() == 'cyclonedds'
+    # on rclpy the watch may stop the run before Fast DDS has matched the impostor's writers
+    assert state.get('sent') == 2 or not cyclone, ('the impostor never sent', outcome.message)
+    assert outcome.exit_code == EXIT_DEGRADED, outcome.message
+    message = outcome.message
+    assert "node 'ue_0'" in message and T.FEEDBACK in message and 'GID' in message, message
+    assert time.monotonic() - started < 60
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['graph']['complete'] is False and summary['throughput_mbps'] is None
+    assert "node 'ue_0'" in summary['graph']['missing'][0]
+    if not cyclone:  # rclpy: the watch alone (no writer GUID per sample)
+        return
+    with BagReader(tmp_path) as bag:  # what the recorder accepted: ue_0's own samples only
+        seqs = [m.seq for _, _, m in bag.messages([T.FEEDBACK, T.STEP_DONE])]
+    assert seqs and max(seqs) < 2 ** 40
+    for node in (T.SIM_NODE, T.RECORDER_NODE):  # both read feedback and step_done
+        log = (tmp_path / 'logs' / f'{node}.log').read_text()
+        assert '(writer): a sample of ue_0' in log and '(seq)' not in log, log[-2000:]

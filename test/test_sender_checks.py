@@ -35,7 +35,8 @@ def test_another_run_a_replay_and_an_old_step_are_dropped_by_reason():
         _done(5, 2))]                                 # in order again
     accepted = [v is None for v in verdicts]
     assert accepted == [True, True, True, False, False, False, False, True]
-    assert checks.report()['by_reason'] == {'run_id': 1, 'malformed': 0, 'seq': 1, 'step': 2}
+    assert checks.report()['by_reason'] == {'run_id': 1, 'malformed': 0, 'writer': 0, 'seq': 1,
+                                            'step': 2}
     assert checks.report()['by_topic'] == {'/hlwnet/step_done': 4}
 
 
@@ -95,3 +96,33 @@ def test_a_domain_with_a_participant_port_taken_is_in_use():
         assert domain_guard.free_domain(range(free, 232)) != free
     finally:
         sock.close()
+
+
+def test_each_sender_has_its_node_and_only_its_writers_are_taken():
+    """Cyclone: a sample about UE k only from ue_k's writers (or a declared writer's)."""
+    from hlwnet_ros.nodes.sender_checks import expected_writer
+    assert expected_writer('/hlwnet/ue_feedback', 'UeFeedback', (3,)) == 'ue_3'
+    assert expected_writer('/hlwnet/step_done', 'StepDone', (1, 2)) == 'ue_2'
+    assert expected_writer('/hlwnet/step_done', 'StepDone', (3, 0)) == 'lb_controller'
+    assert expected_writer('/hlwnet/ues_done', 'StepDone', (5, 0)) == 'room_sim'
+    assert expected_writer('/ue_4/channel_state', 'ChannelState', ()) == 'room_sim'
+    assert expected_writer('/ap_16/state', 'ApState', ()) == 'ap_16'
+    assert expected_writer('/hlwnet/host_assignment', 'HostAssignment', ()) == 'lb_controller'
+    assert expected_writer('/hlwnet_doctor/ping_1', 'Ping', ()) is None  # not the graph's
+    checks = SenderChecks(RUN, n_steps=100, allowed_writers=('hlwnet_replay',))
+    writer = []
+    check = checks.validator('/hlwnet/step_done', writer=lambda: writer[-1])
+    verdicts = []
+    for node, msg in ((('ue_1', '/'), _done(50, 0)),     # ue_0's sample from ue_1: dropped
+                      (None, _done(60, 0)),             # a writer no node announced
+                      (('ue_0', '/ns'), _done(70, 0)),  # another namespace
+                      (('ue_0', '/'), _done(1, 0)),     # its own: the seq base is its own
+                      (('hlwnet_replay', '/'), _done(2, 1))):  # a declared writer
+        writer.append(node)
+        verdicts.append(check(msg))
+    assert [v is None for v in verdicts] == [False, False, False, True, True]
+    assert verdicts[0].startswith('writer: a sample of ue_0 from a writer of node')
+    assert checks.report()['by_reason']['writer'] == 3 and checks.dropped['seq'] == 0
+    raw = checks.raw_filter('/hlwnet/step_done', 'hlwnet_msgs/msg/StepDone',
+                            writer=lambda: ('ue_1', '/'))
+    assert raw(_done(3, 2).serialize()) is False and checks.dropped['writer'] == 4

@@ -95,6 +95,7 @@ def write_params(cfg, opts: RunOptions, path: Path) -> None:
                                 signalling_delay_s=float(opts.signalling_delay_s),
                                 signalling_jitter_s=float(opts.signalling_jitter_s),
                                 expect_visualizer=bool(opts.markers), run_id=opts.run_id,
+                                allow_writers='; '.join(opts.allow_writers),
                                 **_foxglove_params(opts), **opts.extra_params)
     with open(path, 'w', encoding='utf-8') as fh:
         fh.write('# hlwnet run: the parameters every node of this run was started with\n')
@@ -374,6 +375,13 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
                                                     simulator_lost.bag_counts(out))
         graph['nodes_lost'] = [topics.SIM_NODE]
     if 'foreign_writers' in timings and not problem:
+        # from the foreign writer on, the input may be forged: no metrics, as without room_sim
+        from hlwnet_ros.graph import simulator_lost
+        summary = simulator_lost.incomplete_summary(cfg, timings['foreign_writers'],
+                                                    simulator_lost.bag_counts(out))
+        summary['graph'].update(graph)
+        summary['graph']['foreign_writers'] = timings['foreign_writers']
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
         return RunOutcome(EXIT_DEGRADED, summary, timings['foreign_writers'], procs)
     if summary is None or problem:
         message = problem or 'the recorder wrote no summary.json'

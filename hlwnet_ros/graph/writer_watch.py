@@ -5,8 +5,12 @@ sample with the right run id from its true sender's. The orchestrator therefore 
 the writers of every topic the nodes read (``get_publishers_info_by_topic``, once a
 second while the run goes on): a writer whose node is not one of the run's nodes (the
 graph's names in the root namespace, plus ``hlwnet run --allow-writer NODE``) seen twice
-in a row stops the run with exit code 3, naming its node, namespace, topic and GID. The
-same watch runs on the Cyclone backend (whose endpoints carry their GID too).
+in a row stops the run with exit code 3, naming its node, namespace, topic and GID. So
+does a writer under a graph node's name from another participant than the one that name
+was first seen on (an impostor named ``ue_0``: the GUID prefix, the first 12 bytes of the
+GID, is the participant's). The same watch runs on the Cyclone backend (whose endpoints
+carry their GID too), where the nodes also drop such samples themselves
+(:mod:`hlwnet_ros.nodes.sender_checks`, reason ``writer``).
 """
 
 import time
@@ -54,6 +58,8 @@ class WriterWatch:
         self.own = graph_node_names(n_ues, n_aps) | set(OWN_EXTRA) | set(allowed)
         self._seen = set()
         self._next = 0.0
+        self._participant = {}
+        """Own node name -> the GID prefix (participant) it was first seen writing from."""
 
     def poll(self) -> list:
         """Foreign writers seen on this look and the one before (at most once a second)."""
@@ -65,9 +71,10 @@ class WriterWatch:
         for topic in self.topics:
             for info in self.probe.get_publishers_info_by_topic(topic):
                 name, ns = _field(info, 'node_name'), _field(info, 'node_namespace') or '/'
-                if name in self.own and ns == '/':
-                    continue
                 gid = format_gid(_field(info, 'endpoint_gid'))
+                if name in self.own and ns == '/' and \
+                        self._participant.setdefault(name, gid[:24]) == gid[:24]:
+                    continue
                 found[(topic, name, ns, gid)] = None
         confirmed = [key for key in found if key in self._seen]
         self._seen = set(found)

@@ -238,3 +238,76 @@ def _ros_type(dds_type: str) -> str:
     if len(parts) == 4 and parts[2] == 'dds_' and parts[3].endswith('_'):
         return f'{parts[0]}/{parts[1]}/{parts[3][:-1]}'
     return dds_type
+
+
+class NodeWriters:
+    """Which node announced which writer: ``ros_discovery_info`` alone, first claim kept.
+
+    A graph node asks :meth:`node_of` for the writer of each sample it takes (the Cyclone
+    backend knows it: the sample's publication handle is the remote writer's GUID). The
+    answer is the node that announced that writer GUID in its participant's
+    ``ros_discovery_info``, believed only when
+
+    * the writer's GUID prefix is the announcing participant's (a participant can list
+      only its own writers), and
+    * that participant was the first to announce the node's name (the graph's nodes are
+      discovered before its first step, and ``hlwnet run`` refuses a domain where a graph
+      already lives, so a participant claiming ``ue_0`` later is an impostor: its writers
+      map to no node).
+
+    Why discovery data and not "the first writer seen for a sender": that would let a
+    forger who sends first own the sender; here a forger must come before the whole graph,
+    which the domain guard refuses. Only the one reader of ``ros_discovery_info`` per
+    process is created (not the builtin-topic readers of :class:`GraphCache`).
+    """
+
+    def __init__(self, ctx):
+        reg = ctx.registry
+        self._info_type = reg.message_class(TYPE)
+        user_data = f'typehash={reg.type_hash(TYPE)};'
+        self._reader = DataReader(ctx.participant, ctx.topic(TOPIC, TYPE),
+                                  qos=dds_qos(READER_QOS, user_data))
+        self._claims = {}
+        """``(name, namespace)`` -> GUID prefix (12 bytes) of the first participant naming it."""
+        self._writers = {}
+        """GUID prefix -> ``{writer GUID: (name, namespace)}`` of that participant's last list."""
+
+    def refresh(self) -> bool:
+        """Take what ``ros_discovery_info`` brought; whether anything came."""
+        samples = ddspy_take(self._reader._ref, ANY_STATE, _BATCH)
+        came = False
+        for data, info in ([] if isinstance(samples, int) else samples):
+            if not info.valid_data:
+                continue
+            try:
+                msg = self._info_type.deserialize(data)
+            except CdrError:
+                continue
+            came = True
+            prefix = bytes(msg.gid.data)[:12]
+            writers = {}
+            for n in msg.node_entities_info_seq:
+                node = (n.node_name, n.node_namespace)
+                self._claims.setdefault(node, prefix)
+                for g in n.writer_gid_seq:
+                    gid = bytes(g.data)[:16]
+                    if gid[:12] == prefix:  # a participant vouches for its own writers only
+                        writers.setdefault(gid, node)
+            self._writers[prefix] = writers
+        return came
+
+    def node_of(self, guid):
+        """``(name, namespace)`` that announced writer ``guid`` (bytes), or ``None``.
+
+        ``None`` also for a writer of a participant that announced a name another
+        participant had announced first.
+        """
+        if guid is None:
+            return None
+        guid = bytes(guid)[:16]
+        node = self._writers.get(guid[:12], {}).get(guid)
+        if node is None and self.refresh():
+            node = self._writers.get(guid[:12], {}).get(guid)
+        if node is None or self._claims.get(node) != guid[:12]:
+            return None
+        return node

@@ -49,7 +49,13 @@ class GraphNodeMixin:
         # steps in order per sender (a realtime heartbeat may run ahead of a report)
         self.checks = SenderChecks(params.run_id, params.n_steps, self.get_logger(),
                                    None if params.realtime else self.step_window,
-                                   steps_in_order=not params.realtime)
+                                   steps_in_order=not params.realtime,
+                                   allowed_writers=params.allow_writers)
+        # Cyclone tells a node each sample's writer: the checks keep a sample about UE k
+        # to ue_k's own writers (rclpy 7.1.5 cannot: the orchestrator's writer watch does)
+        track = getattr(self, 'track_writers', None)
+        if track is not None:
+            track()
 
     def step_window(self, topic: str):
         """``(lo, hi)``: the steps this node accepts on ``topic`` now (``None`` = any).
@@ -75,13 +81,18 @@ class GraphNodeMixin:
             return super().create_subscription(msg_type, topic, callback, *args,
                                                validate=validate, raw=raw, **kwargs)
         inner = callback
+        holder = []  # the backend's subscription: which writer sent the sample being checked
+        writer = None
+        if getattr(self, 'sample_writer_node', None) is not None:
+            def writer():
+                return self.sample_writer_node(holder[0])
         if raw:
-            accept = checks.raw_filter(topic, msg_type)
+            accept = checks.raw_filter(topic, msg_type, writer)
             if accept is None:
                 return super().create_subscription(msg_type, topic, callback, *args,
                                                    validate=validate, raw=raw, **kwargs)
         else:
-            check = checks.validator(topic, validate)
+            check = checks.validator(topic, validate, writer)
 
             def accept(msg):
                 return check(msg) is None
@@ -92,8 +103,9 @@ class GraphNodeMixin:
         def callback(msg):
             if accept(msg):
                 inner(msg)
-        return super().create_subscription(msg_type, topic, callback, *args, raw=raw,
-                                           **kwargs)
+        sub = super().create_subscription(msg_type, topic, callback, *args, raw=raw, **kwargs)
+        holder.append(sub)
+        return sub
 
     def create_service(self, srv_type, srv_name, callback, *args, **kwargs):
         """The backend's service; a request of another run gets an empty (refusing) reply."""

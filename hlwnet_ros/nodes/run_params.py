@@ -59,6 +59,8 @@ class RunParams:
     signalling_jitter_s: float = 0.0
     run_id: int = 0
     """This run's id, in every message (:mod:`.sender_checks`; 0 = started without one)."""
+    allow_writers: tuple = ()
+    """Nodes outside the graph whose samples the checks take (``hlwnet run --allow-writer``)."""
 
     @property
     def realtime(self) -> bool:
@@ -152,6 +154,8 @@ PARAMETERS = (
      _in_range(0.0, 60.0)),
     ('run_id', 0, "this run's id (hlwnet run draws one at random); samples of another run "
      'are dropped', _in_range(0, MAX_RUN_ID)),
+    ('allow_writers', '', 'node names outside the graph that may write its topics '
+     '(hlwnet run --allow-writer), separated by ";"', None),
 )
 
 
@@ -185,7 +189,9 @@ def declare_run_params(node) -> RunParams:
         expect_recorder=values['expect_recorder'],
         expect_visualizer=values['expect_visualizer'], mode=values['mode'], rtf=values['rtf'],
         signalling_delay_s=values['signalling_delay_s'],
-        signalling_jitter_s=values['signalling_jitter_s'], run_id=values['run_id'])
+        signalling_jitter_s=values['signalling_jitter_s'], run_id=values['run_id'],
+        allow_writers=tuple(n.strip() for n in values['allow_writers'].split(';')
+                            if n.strip()))
 
 
 def new_run_id() -> int:

@@ -9,13 +9,20 @@ before its callback (the subscription's ``validate`` hook, or a wrapper of a raw
 2. the message must be well formed (:func:`~hlwnet_ros.middleware.validation.check_message`);
 3. ``seq`` must be above the last one accepted from the same sender (a replayed or
    duplicated sample is dropped), ``step`` within the run, not below that sender's last
-   one, and within the node's step window (lockstep: the step it works on, or the next).
+   one, and within the node's step window (lockstep: the step it works on, or the next);
+4. on the Cyclone backend (which tells a node the writer of each sample), the writer must
+   be one the sample's sender announced (:func:`expected_writer`: a sample about UE k
+   from node ``ue_k``, about AP j from ``ap_j``, the simulator's topics from
+   ``room_sim``, ...) or one of a declared writer (``hlwnet run --allow-writer``, e.g. a
+   replay). Checked before the order, so a forger cannot set a sender's ``seq`` base.
 
 A sender is the topic plus the fields that tell its writers apart (``ue_id`` on feedback
 and handover events, ``role`` and ``entity_id`` on step reports); the other topics have one
 writer each. Drops are counted per reason (:attr:`SenderChecks.dropped`: ``run_id``,
-``malformed``, ``seq``, ``step``) and never reach the node, so they never reach the metrics,
-the loss counts or the bag. Non-hlwnet types (``/clock``, the markers) are not checked.
+``malformed``, ``writer``, ``seq``, ``step``) and never reach the node, so they never reach
+the metrics, the loss counts or the bag. Non-hlwnet types (``/clock``, the markers) are not
+checked. On rclpy (7.1.5: no publisher GID in a callback) there is no writer check; the
+orchestrator's writer watch (:mod:`hlwnet_ros.graph.writer_watch`) covers it.
 """
 
 import time
@@ -30,7 +37,36 @@ SENDER_FIELDS = {
     'HandoverEvent': ('ue_id',),
     'StepDone': ('role', 'entity_id'),
 }
-REASONS = ('run_id', 'malformed', 'seq', 'step')
+REASONS = ('run_id', 'malformed', 'writer', 'seq', 'step')
+#: StepDone role -> node name of that role's sender (entity id for UEs and APs)
+_ROLE_NODES = {1: 'ue_{}', 2: 'ap_{}', 3: 'lb_controller', 4: 'metrics_recorder',
+               5: 'room_sim'}
+#: topics one node writes
+_TOPIC_NODES = {'/hlwnet/topology': 'room_sim', '/hlwnet/network_snapshot': 'room_sim',
+                '/hlwnet/throughput': 'room_sim', '/hlwnet/host_assignment': 'lb_controller',
+                '/hlwnet/metrics': 'metrics_recorder'}
+
+
+def expected_writer(topic: str, type_name: str, key: tuple):
+    """The graph node that writes a sample of ``topic`` from sender ``key``, or ``None``.
+
+    ``None`` for topics outside the graph (nothing to check). ``key`` is the sample's
+    :data:`SENDER_FIELDS` values.
+    """
+    if type_name in ('UeFeedback', 'HandoverEvent'):
+        return f'ue_{key[0]}'
+    if type_name == 'StepDone':
+        role = _ROLE_NODES.get(int(key[0]))
+        return None if role is None else role.format(key[1])
+    node = _TOPIC_NODES.get(topic)
+    if node is not None:
+        return node
+    parts = topic.split('/')  # /ue_<k>/channel_state (room_sim), /ap_<j>/state (ap_<j>)
+    if len(parts) == 3 and parts[1].startswith('ue_') and parts[2] == 'channel_state':
+        return 'room_sim'
+    if len(parts) == 3 and parts[1].startswith('ap_') and parts[2] == 'state':
+        return parts[1]
+    return None
 
 
 def _short_type(msg_or_type) -> str:
@@ -50,11 +86,14 @@ class SenderChecks:
             accepts on ``topic`` now (``None`` = any step of the run).
         steps_in_order: a sender's steps never go down (lockstep; in realtime a UE's
             heartbeat, stamped from the clock, may be ahead of the step it reports done).
+        allowed_writers: node names whose writers may send for any sender (declared
+            writers: ``hlwnet run --allow-writer``).
     """
 
     def __init__(self, run_id: int, n_steps: int, logger=None, step_window=None,
-                 steps_in_order: bool = True):
+                 steps_in_order: bool = True, allowed_writers=()):
         self.run_id = int(run_id)
+        self.allowed_writers = frozenset(allowed_writers)
         self.n_steps = int(n_steps)
         self.logger = logger
         self.step_window = step_window
@@ -67,10 +106,12 @@ class SenderChecks:
         self._logged = 0.0
 
     # --- decoded samples ---------------------------------------------------------------
-    def validator(self, topic: str, base=None):
-        """``check(msg)`` for ``topic``: the run id, then ``base`` (malformed), then order.
+    def validator(self, topic: str, base=None, writer=None):
+        """``check(msg)`` for ``topic``: the run id, ``base`` (malformed), writer, order.
 
         ``check`` returns ``None`` to accept, else the drop reason (counted and logged).
+        ``writer()``, where the backend can tell, is ``(name, namespace)`` of the node that
+        announced the writer of the sample being checked (``None``: no node did).
         """
         fields = SENDER_FIELDS.get
         stream = self._stream(topic)
@@ -86,20 +127,27 @@ class SenderChecks:
                     return self._drop('malformed', topic, str(reason))
             if run_id is None:  # not an hlwnet_msgs type: nothing more to check
                 return None
-            key = tuple(getattr(msg, f) for f in fields(_short_type(msg), ()))
+            name = _short_type(msg)
+            key = tuple(getattr(msg, f) for f in fields(name, ()))
+            if writer is not None:
+                reason = self.check_writer(topic, name, key, writer())
+                if reason is not None:
+                    return reason
             return self.order(stream, key, int(msg.seq), getattr(msg, 'step', None))
         return validate
 
     # --- serialized samples --------------------------------------------------------------
-    def raw_filter(self, topic: str, msg_type):
+    def raw_filter(self, topic: str, msg_type, writer=None):
         """``accept(data) -> bool`` for a raw subscription of ``msg_type`` on ``topic``.
 
-        ``None`` when the type has no ``run_id`` (nothing to check).
+        ``None`` when the type has no ``run_id`` (nothing to check). ``writer`` as for
+        :meth:`validator`.
         """
         view = _RawView.of(msg_type)
         if view is None:
             return None
         stream = self._stream(topic)
+        name = view.short_name
 
         def accept(data) -> bool:
             fields = view.read(data)
@@ -111,8 +159,24 @@ class SenderChecks:
                 self._drop('run_id', topic, f'run id {run_id:#x}, not this run\'s '
                            f'{self.run_id:#x}')
                 return False
+            if writer is not None and \
+                    self.check_writer(topic, name, key, writer()) is not None:
+                return False
             return self.order(stream, key, seq, step) is None
         return accept
+
+    # --- the writer of a sample (Cyclone backend) -------------------------------------------
+    def check_writer(self, topic: str, type_name: str, key: tuple, node):
+        """``None`` if ``node`` (``(name, namespace)`` or ``None``) may send this, else why not."""
+        expected = expected_writer(topic, type_name, key)
+        if expected is None:
+            return None
+        if node is not None and node[1] == '/' and (node[0] == expected or
+                                                    node[0] in self.allowed_writers):
+            return None
+        who = 'a writer no node announced' if node is None else \
+            f'a writer of node {node[0]!r} (namespace {node[1]!r})'
+        return self._drop('writer', topic, f'a sample of {expected} from {who}')
 
     # --- the order of one sender's samples -------------------------------------------------
     def _stream(self, topic: str) -> tuple:
@@ -169,8 +233,9 @@ class _RawView:
 
     _cache = {}
 
-    def __init__(self, read):
+    def __init__(self, read, short_name=''):
         self._read = read
+        self.short_name = short_name
 
     @classmethod
     def of(cls, msg_type):
@@ -202,7 +267,7 @@ class _RawView:
             values = [s.unpack_from(data, off)[0] for off, s in spots]
             step = values[2] if 'step' in names else None
             return values[0], values[1], step, tuple(values[len(names):])
-        return cls(read)
+        return cls(read, name.rsplit('/', 1)[-1])
 
     def read(self, data):
         """``(seq, run_id, step or None, key)`` or ``None`` for a sample too short."""

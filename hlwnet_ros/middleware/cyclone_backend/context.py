@@ -64,6 +64,7 @@ class Context:
         self.time_source = None
         self._clock_sub = None
         self.graph = None
+        self._node_writers = None
         from hlwnet_ros.middleware.graph_info import ParticipantInfo
         self.participant_info = ParticipantInfo(self)
         self.ok = True
@@ -110,6 +111,13 @@ class Context:
             from hlwnet_ros.middleware.graph_info import GraphCache
             self.graph = GraphCache(self)
         return self.graph
+
+    def node_writers(self):
+        """The :class:`~hlwnet_ros.middleware.graph_info.NodeWriters` (created on first use)."""
+        if self._node_writers is None:
+            from hlwnet_ros.middleware.graph_info import NodeWriters
+            self._node_writers = NodeWriters(self)
+        return self._node_writers
 
     def sim_time_source(self, logger):
         """The shared ``/clock`` time source (subscribes to ``/clock`` on first use).

@@ -79,6 +79,7 @@ class Publisher:
         self._ref = self._writer._ref
         self.gid = gid_of(self._writer)
         self._numbering = SeqCounter(msg_type)
+        self._info = ctx.participant_info
 
     @property
     def seq(self) -> int:
@@ -91,11 +92,23 @@ class Publisher:
             raise TypeError(f'{self.topic_name} carries {self.msg_type.__msgtype__}, '
                             f'not {type(msg).__name__}')
         self._numbering.stamp(msg)
+        self._announce()
         write_bytes(self._ref, msg.serialize(), self.topic_name)
 
     def publish_raw(self, data: bytes) -> None:
         """Send already serialized CDR ``data`` (header included), e.g. from a bag."""
+        self._announce()
         write_bytes(self._ref, bytes(data), self.topic_name)
+
+    def _announce(self) -> None:
+        """``ros_discovery_info`` lists this writer before its first sample goes out.
+
+        Readers accept a sample only from a writer its node announced (see
+        :class:`~hlwnet_ros.middleware.graph_info.NodeWriters`); a publisher created and
+        used in one callback would otherwise send before the loop's next flush.
+        """
+        if self._info._dirty:
+            self._info.flush()
 
     def get_subscription_count(self) -> int:
         """Number of matched readers."""
@@ -126,6 +139,9 @@ class Subscription:
         self.raw = raw
         self.received = 0
         """Samples taken from DDS."""
+        self.sample_writer = None
+        """GUID (16 bytes) of the writer of the sample being delivered (``None``: unknown)."""
+        self._writer_guids = {}
         self.guard = SubscriptionGuard(callback, logger, fq_topic, validate)
         """Validation and exception guard (its ``dropped`` / ``errors`` count)."""
         self._logger = logger
@@ -169,10 +185,26 @@ class Subscription:
         if isinstance(samples, int):
             self._logger.error(f'taking samples on {self.topic_name} failed (code {samples})')
             return
+        guids = self._writer_guids
         for data, info in samples:
             if info.valid_data:
                 self.received += 1
+                handle = info.publication_handle
+                guid = guids.get(handle)
+                if guid is None:
+                    guid = self._writer_guid(handle)
+                    if guid is not None:
+                        guids[handle] = guid
+                self.sample_writer = guid
                 self.dispatch(data)
+
+    def _writer_guid(self, handle):
+        """The GUID of the matched writer behind publication ``handle`` (``None``: unknown)."""
+        try:
+            data = self._reader.get_matched_publication_data(handle)
+        except Exception:  # noqa: BLE001 - a writer gone before its sample was taken
+            data = None
+        return None if data is None else data.key.bytes
 
     @property
     def dropped(self) -> int:

@@ -180,6 +180,23 @@ class Node(GraphWaitMixin):
         self._register(readers=[sub.gid])
         return sub
 
+    def track_writers(self) -> None:
+        """Start reading ``ros_discovery_info`` now, for :meth:`sample_writer_node`.
+
+        Early (before the node's subscriptions get data), so the announcements of every
+        peer are in before the first sample is checked.
+        """
+        self.context.node_writers()
+
+    def sample_writer_node(self, subscription):
+        """``(name, namespace)`` of the node whose writer sent the sample being delivered.
+
+        Our extra (rclpy 7.1.5 gives a callback no publisher GID): ``None`` for a writer
+        no node announced in ``ros_discovery_info``, or announced by a participant that
+        was not the first to name that node (:class:`..graph_info.NodeWriters`).
+        """
+        return self.context.node_writers().node_of(subscription.sample_writer)
+
     def set_subscription_waking(self, subscription, waking: bool) -> None:
         """Whether ``subscription``'s samples wake the spin loop (see ``Subscription``)."""
         subscription.set_waking(waking)
