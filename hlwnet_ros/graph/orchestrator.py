@@ -307,12 +307,16 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     deadline = time.monotonic() + limit
     last_rss = 0.0
     sim = next((p for p in procs if p.name == topics.SIM_NODE), None)
+    recorder = next((p for p in procs if p.name == topics.RECORDER_NODE), None)
     from hlwnet_ros.graph.writer_watch import WriterWatch
     watch = WriterWatch(probe, cfg.ues, cfg.scenario.n_aps,
                         tuple(opts.allow_writers) + (PROBE_NODE,))
     while any(p.alive for p in procs if p.name in finishers):
         if sim is not None and sim.returncode not in (None, 0):
             timings['sim_lost'] = sim.returncode  # nothing steps on: stop at once
+            return None
+        if recorder is not None and recorder.returncode not in (None, 0):
+            timings['recorder_lost'] = recorder.returncode  # nothing is measured: stop
             return None
         timings['cpu_at_end'] = _cpu(procs)  # the last reading while everyone lived
         foreign = watch.poll()
@@ -374,6 +378,17 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
         summary = simulator_lost.incomplete_summary(cfg, reason,
                                                     simulator_lost.bag_counts(out))
         graph['nodes_lost'] = [topics.SIM_NODE]
+    if 'recorder_lost' in timings and not problem:
+        from hlwnet_ros.graph import simulator_lost
+        reason = (f'{topics.RECORDER_NODE} exited with code {timings["recorder_lost"]} after '
+                  f'{timings.get("run_s", 0.0):.1f} s of the run; no metrics (its bag is not '
+                  f'finalised: hlwnet bag recover {out} salvages its intact chunks)')
+        summary = simulator_lost.incomplete_summary(cfg, reason)
+        graph['nodes_lost'] = sorted(set(graph['nodes_lost']) | {topics.RECORDER_NODE})
+        summary['graph'].update(graph)
+        summary['dropped'] = {topics.SIM_NODE: (sim or {}).get('dropped')}
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+        return RunOutcome(EXIT_DEGRADED, summary, f'incomplete run: {reason}', procs)
     if 'foreign_writers' in timings and not problem:
         # from the foreign writer on, the input may be forged: no metrics, as without room_sim
         from hlwnet_ros.graph import simulator_lost
