@@ -49,12 +49,16 @@ def run(args) -> int:
     from hlwnet_ros.bags.replay import Replayer, check_rate
     check_rate(args.rate)
     server = _foxglove(args) if args.foxglove is not None else None
+    replayer = Replayer(args.bag, rate=args.rate, topics=args.topics, delay_s=args.delay,
+                        foxglove=server)
     try:
-        stats = Replayer(args.bag, rate=args.rate, topics=args.topics, delay_s=args.delay,
-                         foxglove=server).run()
+        stats = replayer.run()
     finally:
         if server is not None:
             server.close()
+    if replayer.run_id is not None:
+        print(f'restamped with the live graph\'s run id {replayer.run_id:#x} (declare this '
+              'replay to it: hlwnet run --allow-writer hlwnet_replay)')
     print(f'replayed {stats["messages"]} messages on {len(stats["published"])} topics: '
           f'{stats["sim_s"]:.3f} s of sim time in {stats["wall_s"]:.3f} s')
     return 0
