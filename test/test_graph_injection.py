@@ -203,6 +203,9 @@ class Impostor:
 def test_an_impostor_under_a_graph_node_name_is_dropped_and_stops_the_run(domain, tmp_path):
     """A node named ue_0 in another participant: its samples never count; rc 3 naming it.
 
+    What the user is told names ue_0 and both participants (which one is the run's own
+    cannot be told on rclpy).
+
     On Cyclone DDS the nodes drop them (reason ``writer``: not a writer the true ue_0
     announced), so ue_0's ``seq`` base stays its own and no sample of ue_0 is refused for
     its order; on both backends the writer watch stops the run (ue_0 writing from a
@@ -219,11 +222,11 @@ def test_an_impostor_under_a_graph_node_name_is_dropped_and_stops_the_run(domain
     assert state.get('sent') == 2 or not cyclone, ('the impostor never sent', outcome.message)
     assert outcome.exit_code == EXIT_DEGRADED, outcome.message
     message = outcome.message
-    assert "node 'ue_0'" in message and T.FEEDBACK in message and 'GID' in message, message
+    assert 'ue_0 (participants ' in message and 'another hlwnet graph' in message, message
     assert time.monotonic() - started < 60
     summary = json.loads((tmp_path / 'summary.json').read_text())
     assert summary['graph']['complete'] is False and summary['throughput_mbps'] is None
-    assert "node 'ue_0'" in summary['graph']['missing'][0]
+    assert 'ue_0 (participants ' in summary['graph']['missing'][0]
     if not cyclone:  # rclpy: the watch alone (no writer GUID per sample)
         return
     with BagReader(tmp_path) as bag:  # what the recorder accepted: ue_0's own samples only
@@ -232,3 +235,38 @@ def test_an_impostor_under_a_graph_node_name_is_dropped_and_stops_the_run(domain
     for node in (T.SIM_NODE, T.RECORDER_NODE):  # both read feedback and step_done
         log = (tmp_path / 'logs' / f'{node}.log').read_text()
         assert '(writer): a sample of ue_0' in log and '(seq)' not in log, log[-2000:]
+
+
+def test_two_graphs_started_at_the_same_moment_do_not_corrupt_each_other(domain, tmp_path):
+    """Both past the domain guard: each stops (rc 3) naming the nodes the other runs too.
+
+    At least one is stopped (or, should one start enough earlier, refused by the guard:
+    rc 2); one that ends rc 0 (the other stopped before it sent anything into it) has the
+    engine's metrics. Never both rc 0.
+    """
+    args = ['--policy', 'sss-ttt', '--ues', '2', '--speed', '3', '--duration', '5',
+            '--seed', '5', '--set', 'lifi_grid=1', '--no-markers', '--step-timeout', '10']
+    runs = [_hlwnet('run', *args, '--out', str(tmp_path / name), env=dict(os.environ))
+            for name in ('a', 'b')]
+    try:
+        outs = [run.communicate(timeout=240)[0] for run in runs]
+    finally:
+        for run in runs:
+            if run.poll() is None:
+                run.kill()
+                run.wait()
+    codes = [run.returncode for run in runs]
+    assert set(codes) <= {0, 2, 3} and codes != [0, 0], (codes, [o[-1500:] for o in outs])
+    for name, code, out in zip('ab', codes, outs):
+        if code == 3:  # stopped naming the doubled nodes, and no metrics of a mixed input
+            assert 'another hlwnet graph on this domain' in out, out[-2000:]
+            assert re.search(r'(ue|ap)_\d+ \(participants [0-9a-f]+ and [0-9a-f]+\)', out)
+            summary = json.loads((tmp_path / name / 'summary.json').read_text())
+            assert summary['graph']['complete'] is False and summary['throughput_mbps'] is None
+        elif code == 2:
+            assert 'another hlwnet graph is live' in out, out[-2000:]
+        else:  # the other stopped or was refused: this one's metrics are the engine's
+            summary = json.loads((tmp_path / name / 'summary.json').read_text())
+            cfg = RunConfig(policy='sss-ttt', ues=2, speed_mps=3.0, duration_s=5.0, seed=5,
+                            scenario=SMALL)
+            assert differences(summary, engine_summary(cfg)) == []

@@ -58,31 +58,52 @@ class WriterWatch:
         self.own = graph_node_names(n_ues, n_aps) | set(OWN_EXTRA) | set(allowed)
         self._seen = set()
         self._next = 0.0
-        self._participant = {}
-        """Own node name -> the GID prefix (participant) it was first seen writing from."""
+        self._participants = {}
+        """Own node name -> the GID prefixes (participants) it was seen writing from."""
+        self.twice = {}
+        """Own node name -> its GID prefixes, for a name written from two participants."""
 
     def poll(self) -> list:
-        """Foreign writers seen on this look and the one before (at most once a second)."""
+        """Foreign writers seen on this look and the one before (at most once a second).
+
+        A graph node's name written from a second participant flags the writers of both:
+        which is this run's cannot be told on rclpy (no participant GID of its own nodes),
+        and either way the run's input is no longer its own (another graph started on the
+        domain at the same moment, both past the domain guard; or an impostor).
+        """
         now = time.monotonic()
         if now < self._next:
             return []
         self._next = now + WATCH_EVERY_S
-        found = {}
+        found, own = {}, {}
         for topic in self.topics:
             for info in self.probe.get_publishers_info_by_topic(topic):
                 name, ns = _field(info, 'node_name'), _field(info, 'node_namespace') or '/'
                 gid = format_gid(_field(info, 'endpoint_gid'))
-                if name in self.own and ns == '/' and \
-                        self._participant.setdefault(name, gid[:24]) == gid[:24]:
+                if name in self.own and ns == '/':
+                    self._participants.setdefault(name, set()).add(gid[:24])
+                    own.setdefault(name, []).append((topic, name, ns, gid))
                     continue
                 found[(topic, name, ns, gid)] = None
+        for name, writers in own.items():
+            prefixes = self._participants[name]
+            if len(prefixes) > 1:
+                self.twice[name] = sorted(prefixes)
+                found.update((key, None) for key in writers)
         confirmed = [key for key in found if key in self._seen]
         self._seen = set(found)
         return confirmed
 
-    @staticmethod
-    def describe(foreign) -> str:
+    def describe(self, foreign) -> str:
         """One line naming every foreign writer."""
+        twice = sorted(name for name in self.twice if any(f[1] == name for f in foreign))
+        if twice:  # another graph: its names, its participants, and what to do
+            shown = ', '.join(f'{n} (participants {" and ".join(self.twice[n])})'
+                              for n in twice[:4])
+            return (f'another hlwnet graph on this domain (started at the same moment, or an '
+                    f'impostor under its node names), run stopped: graph nodes written from '
+                    f'two participants: {shown}{" ..." if len(twice) > 4 else ""}; give each '
+                    'run its own domain (--domain N, or --domain auto)')
         parts = [f'node {"(no ROS node)" if name == UNKNOWN_NODE else name!r} in namespace '
                  f'{ns!r} writes {topic} (GID {gid})' for topic, name, ns, gid in foreign[:6]]
         more = f' (+{len(foreign) - 6} more)' if len(foreign) > 6 else ''
