@@ -1,6 +1,7 @@
-"""A SIGKILL of each node kind the other fault tests leave out: an AP, the controller, the
-recorder, the visualizer (room_sim: test_graph_simulator_lost; a UE agent: test_graph_faults).
+"""A SIGKILL of each node kind the other fault tests leave out.
 
+An AP, the controller, the recorder, the visualizer (room_sim: test_graph_simulator_lost;
+a UE agent: test_graph_faults).
 What the user gets is checked: the killed node named, exit code 3, and a summary that
 says what happened. Two-AP room (``lifi_grid=1``), two UEs, one second of simulated time,
 one process per node over real DDS on loopback, on the default backend (the handling is
