@@ -9,6 +9,8 @@ been served sends, in about a second:
   StepThroughput of 48,000 Mbps) for the current and the next step;
 * **replayed** real samples of the first steps as they were sent (their run id and
   ``seq``), and one with its step moved to the next step (an out-of-order ``seq``);
+* **malformed** samples with the run's own id (a NaN SINR, wrong sizes, an unknown UE and
+  AP id, step 2^63), as a forger that read the run id would send them;
 * a **flood**: ``flood`` copies of a stale ``/ue_0/channel_state`` (half of them with
   another run id) and ``flood // 5`` future-step UeFeedback of another run id.
 
@@ -95,6 +97,7 @@ class Injector:
         self.state['rss_before'] = self._peak_rss()
         started = time.monotonic()
         self._forge(int(msg.step) + 1)
+        self._malformed(int(msg.step) + 1)
         self._replay(int(msg.step) + 1)
         self._flood(int(msg.step) + 1)
         self.state['flood_end'] = time.monotonic()
@@ -123,6 +126,16 @@ class Injector:
             self._send(T.THROUGHPUT, self.types[T.THROUGHPUT](
                 run_id=run_id, step=n, n_ues=3, throughput_mbps=[16000.0] * 3,
                 association=[0, 0, 0], network_throughput_mbps=48000.0))
+
+    def _malformed(self, step) -> None:
+        run_id = raw_run_id(self.captured[T.channel_state(0)][-1])  # the run's own
+        fb, ap = self.types[T.FEEDBACK], self.types[T.ap_state(0)]
+        for sinr, ue, n in (([float('nan'), 1.0], 0, step), ([1.0, 1.0, 1.0], 0, step),
+                            ([1.0, 1.0], 99, step), ([1.0, 1.0], 0, 2 ** 63)):
+            self._send(T.FEEDBACK, fb(run_id=run_id, step=n, ue_id=ue, n_aps=2, sinr_db=sinr,
+                                      host_ap=0, next_interval_s=0.01, effect_step=step))
+        self._send(T.ap_state(0), ap(run_id=run_id, step=step, ap_id=7, n_attached=1,
+                                     attached_ues=[0], time_share=[1.0]))
 
     def _replay(self, step) -> None:
         for topic, samples in list(self.captured.items()):

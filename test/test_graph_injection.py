@@ -61,6 +61,9 @@ def test_forged_replayed_and_flooding_samples_change_nothing(domain, tmp_path):
     assert recorder['total'] == sum(sent.values()), (recorder, sent)
     assert sim['total'] == sum(sent[t] for t in SIM_READS), (sim, sent)
     assert recorder['by_reason']['run_id'] > 0 and recorder['by_reason']['seq'] > 0
+    assert recorder['by_reason']['malformed'] >= 4  # the run's id, but malformed
+    from hlwnet_ros.cli.main import main
+    assert main(['replay', str(tmp_path), '--check']) == 0  # the bag holds what was accepted
     # room_sim knows the step it is in: a replay of an old step is dropped for its step
     assert sim['by_reason']['run_id'] > 0 and sim['by_reason']['step'] > 0
     assert 'rss_after' in state, 'the run ended before the RSS after the flood was read'
