@@ -42,6 +42,8 @@ ARGUMENTS = {
     'signalling_jitter_s': ('0.0', 'uniform jitter of that delay, +- s'),
     'output_dir': ('', 'folder for summary.json and room_sim.json'),
     'run_id': ('0', 'the run id in every message (0: one drawn at random for this launch)'),
+    'allow_writers': ('', 'node names outside the graph that may write its topics, '
+                      'separated by ";" (a replay: hlwnet_replay)'),
 }
 #: Parameters passed as numbers (ROS parameters are typed).
 FLOATS = {'interval_s', 'speed_mps', 'duration_s', 'step_timeout_s', 'rtf',
