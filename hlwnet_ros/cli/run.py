@@ -123,8 +123,9 @@ def add_parser(subparsers):
                         'another graph is live is refused (exit 2)')
     p.add_argument('--allow-writer', action='append', default=[], metavar='NODE',
                    help='a node of yours that publishes into the graph (it reads the run id '
-                        'from /hlwnet/topology); any other writer of a graph topic stops '
-                        'the run (exit 3)')
+                        'from /hlwnet/topology; `hlwnet replay` onto the graph is '
+                        'hlwnet_replay); any other writer of a graph topic stops the run '
+                        '(exit 3)')
     p.add_argument('--quiet', action='store_true', help='print nothing but errors')
     p.set_defaults(func=run)
 
