@@ -46,13 +46,13 @@ def test_a_replay_onto_a_live_graph_is_restamped_and_changes_nothing(domain, tmp
             if msg.step >= 60 and 'replay' not in state:  # past the recording's 30 steps
                 state['replay'] = subprocess.Popen(
                     [sys.executable, '-m', 'hlwnet_ros', 'replay', str(recorded), '--rate',
-                     '10', '--delay', '4', '--topics', *REPLAYED],
+                     '10', '--delay', '1', '--topics', *REPLAYED],
                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                     env=dict(os.environ))
         probe.create_subscription(mw.get_message_type(T.TYPES[T.THROUGHPUT]), T.THROUGHPUT,
                                   on_step, T.RECORDER_QOS)
 
-    cfg = _cfg(10.0)  # the replay (4 s to match, 0.03 s of samples) ends well before
+    cfg = _cfg(10.0)  # the replay (its readers matched, 0.03 s of samples) ends well before
     outcome = run_graph(cfg, RunOptions(out_dir=str(live), markers=False, step_timeout_s=10.0,
                                         allow_writers=('hlwnet_replay',),
                                         on_discovered=replay_when_past),

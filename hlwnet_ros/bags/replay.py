@@ -35,6 +35,13 @@ def check_rate(rate) -> float:
     return value
 
 
+LIVE_FIND_WAIT_S = 10.0
+"""Longest wait for a live graph's ``/hlwnet/topology`` when a DDS participant holds one of
+the domain's ports (Fast DDS may take seconds to match it; a quiet domain waits ``--delay``)."""
+LIVE_MATCH_WAIT_S = 15.0
+"""Longest wait for a live graph's readers of the replayed topics (after ``--delay``)."""
+
+
 class Replayer:
     """Republishes one bag through a middleware node.
 
@@ -95,6 +102,12 @@ class Replayer:
         import hlwnet_ros.middleware as mw
         with BagReader(self.path) as bag:
             self._check_topics(bag)  # before a DDS participant exists
+            find_s = self.delay_s
+            if self._node is None:  # a participant on the domain: a graph may take longer
+                from hlwnet_ros.graph.domain_guard import domain_in_use
+                from hlwnet_ros.middleware.discovery_config import domain_id
+                if domain_in_use(domain_id()):
+                    find_s = max(find_s, LIVE_FIND_WAIT_S)
             node = self._node or self._make_node()
             pubs = self._publishers(node, bag)
             clock = None
@@ -103,8 +116,10 @@ class Replayer:
                 clock = node.create_publisher(CLOCK_TYPE, CLOCK_TOPIC, BEST_EFFORT_CLOCK)
             from hlwnet_ros.bags.restamp import live_run_id, restampers
             started = time.monotonic()
-            self.run_id = live_run_id(node, self.delay_s)  # spins meanwhile
+            self.run_id = live_run_id(node, find_s)  # spins meanwhile; ends once found
             self._spin_for(mw, node, max(self.delay_s - (time.monotonic() - started), 0.0))
+            if self.run_id is not None:  # a live graph reads these topics: let it match
+                self._wait_for_readers(mw, node, pubs)
             restamp = {} if self.run_id is None else restampers(
                 bag.registry, {t: schemas.real_type(bag.registry, ty)
                                for t, ty in bag.topic_types().items() if t in pubs},
@@ -146,6 +161,23 @@ class Replayer:
 
     def _spin_for(self, mw, node, seconds):
         self._spin_until(mw, node, time.monotonic() + seconds)
+
+    def _wait_for_readers(self, mw, node, pubs) -> None:
+        """Onto a live graph: until every publisher has a reader and the counts hold still.
+
+        What is sent before a volatile reader matches never reaches it (Fast DDS takes
+        seconds on a loaded host, longer than ``--delay``); at most
+        :data:`LIVE_MATCH_WAIT_S`.
+        """
+        deadline = time.monotonic() + LIVE_MATCH_WAIT_S
+        last, steady_since = None, time.monotonic()
+        while time.monotonic() < deadline:
+            counts = [p.get_subscription_count() for p in pubs.values()]
+            if counts != last:
+                last, steady_since = counts, time.monotonic()
+            elif min(counts, default=1) > 0 and time.monotonic() - steady_since >= 0.5:
+                return
+            mw.spin_once(node, timeout_sec=0.05)
 
 
 def _rosidl_class(type_name: str):
