@@ -50,17 +50,16 @@ def test_a_killed_access_point_is_named_and_the_run_goes_on(domain, tmp_path):
 def test_a_killed_controller_is_named_first(domain, tmp_path):
     """lb_controller (gt, --interval 0.1) SIGKILL at step 10: declared lost, exit 3.
 
-    Its agents wait for the assignment of the next decision step, so they are declared
-    lost too, at that step, after the controller (README Reliability: a remaining limit).
+    Its agents wait half the step timeout for the next assignment, then keep their hosts
+    and go on: only the controller is lost.
     """
     cfg = RunConfig(policy='gt', interval_s=0.1, ues=2, duration_s=1.0, seed=4,
                     scenario=SMALL)
     _, summary = _run(tmp_path, topics.CONTROLLER_NODE, cfg)
     lost = summary['graph']['room_sim']['lost']
     assert topics.CONTROLLER_NODE in summary['graph']['nodes_lost']
-    first = min(lost.values())
-    assert lost[topics.CONTROLLER_NODE] == first >= 10
-    assert all(step > first for name, step in lost.items() if name != topics.CONTROLLER_NODE)
+    assert list(lost) == [topics.CONTROLLER_NODE] and lost[topics.CONTROLLER_NODE] >= 10
+    assert summary['graph']['room_sim']['steps_served'] == cfg.n_steps
 
 
 def test_a_killed_recorder_stops_the_run_with_no_metrics(domain, tmp_path):

@@ -20,6 +20,11 @@ from hlwnet_ros.nodes.common import UNKNOWN_NODE, graph_node_names
 
 WATCH_EVERY_S = 1.0
 """Seconds between two looks at the writers (a foreign one must be seen twice)."""
+NAMELESS_GRACE_S = 10.0
+"""Seconds a writer with no node name must stay so before it counts as foreign: a
+participant's writers are discovered before its ``ros_discovery_info`` names their node,
+and a composed graph's container (70 nodes) stayed nameless for two looks in a row on a
+loaded host, which stopped a clean realtime run."""
 OWN_EXTRA = (topics.VISUALIZER_NODE,)
 
 
@@ -56,7 +61,8 @@ class WriterWatch:
         self.probe = probe
         self.topics = watched_topics(n_ues, n_aps)
         self.own = graph_node_names(n_ues, n_aps) | set(OWN_EXTRA) | set(allowed)
-        self._seen = set()
+        self._seen = {}
+        """Foreign writer -> when it was first seen (on consecutive looks)."""
         self._next = 0.0
         self._participants = {}
         """Own node name -> the GID prefixes (participants) it was seen writing from."""
@@ -90,9 +96,9 @@ class WriterWatch:
             if len(prefixes) > 1:
                 self.twice[name] = sorted(prefixes)
                 found.update((key, None) for key in writers)
-        confirmed = [key for key in found if key in self._seen]
-        self._seen = set(found)
-        return confirmed
+        self._seen = {key: self._seen.get(key, now) for key in found}
+        return [key for key, since in self._seen.items() if since < now and (
+            key[1] != UNKNOWN_NODE or now - since >= NAMELESS_GRACE_S)]
 
     def describe(self, foreign) -> str:
         """One line naming every foreign writer."""

@@ -198,7 +198,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         if not self.due(self.step):
             return True
         if self.controlled:
-            return 'assignment' in self._inputs
+            return 'assignment' in self._inputs or self._controller_silent()
         if self.needs_network and self._state(self.step) is None:
             self.set_subscription_waking(self._snapshot_sub, True)  # wake when it comes
             return False
@@ -211,6 +211,20 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
             late = [int(j) for j in np.flatnonzero(self._others_due < self.step) if j != self.ue]
             self.get_logger().warn(f'step {self.step}: no report from UEs {late}; deciding on '
                                    'their older reports', throttle_duration_sec=5.0)
+        return True
+
+    def _controller_silent(self) -> bool:
+        """No assignment for half the step timeout: keep the host (the controller is lost).
+
+        Half, so room_sim hears this agent before it would declare it lost as well.
+        """
+        waited = time.monotonic() - self._heard_at
+        if waited < self.params.step_timeout_s / 2:
+            return False
+        self.get_logger().warn(f'step {self.step}: no assignment from the controller in '
+                               f'{waited:.1f} s; keeping host {self.host}',
+                               throttle_duration_sec=5.0)
+        self._inputs['assignment'] = None
         return True
 
     def _try_start(self) -> None:
@@ -252,6 +266,10 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
     def _decide(self, n: int) -> None:
         if self.controlled:
             msg = self._inputs['assignment']
+            if msg is None:  # the controller is silent: report keeping the host
+                keep = self.host if self.host >= 0 else int(self._inputs['channel'].host_ap)
+                self._decided(n, keep, self.params.interval_s, 0.0, n)
+                return
             self._decided(n, int(msg.hosts[self.ue]), self.params.interval_s,
                           float(msg.decision_runtime_s), int(msg.effect_step))
             return
