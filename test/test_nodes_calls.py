@@ -81,33 +81,48 @@ def test_on_busy_spans_the_calls_in_flight_including_one_sent_from_a_reply(mw):
     assert answers == [0.5, 1.5] and events == [True, False] and not calls.busy
 
 
-def test_a_call_whose_reply_is_lost_is_sent_again_and_answered(mw):
-    """A lost first reply: the call goes out again after ``retry_s`` and is answered.
+NAME = '/ap_0/get_update_interval'
 
-    The server's callback fails the first time, so nothing is sent back; nothing is given up.
+
+def _lossy_server(mw, answer_unless, **calls_args):
+    """A UE's calls to an AP that drops its reply to request n (1-based) if ``answer_unless(n)``.
+
+    Returns ``(ue, calls, seen, ask)``: ``seen`` the UE ids of the requests served,
+    ``ask(ue_id, timeout_s)`` the answers once one came (polling the calls meanwhile), else
+    ``[]``.
     """
     srv = mw.get_service_type(INTERVAL)
     ue = mw.Node('ue_0', argv=[])
     ap = mw.Node('ap_0', argv=[])
     seen = []
 
-    def answer_the_second(request, response):
+    def answer(request, response):
         seen.append(int(request.ue_id))
-        if len(seen) == 1:
-            raise RuntimeError('first reply lost')
+        if answer_unless(len(seen)):
+            raise RuntimeError('reply lost')  # a failed callback sends no reply
         response.ue_id, response.valid, response.interval_s = request.ue_id, True, 0.7
         return response
-    ap.create_service(srv, '/ap_0/get_update_interval', answer_the_second)
-    calls = ServiceCalls(ue, timeout_s=10.0, retry_s=0.3)
-    calls.client(srv, '/ap_0/get_update_interval')
+    ap.create_service(srv, NAME, answer)
+    calls = ServiceCalls(ue, **calls_args)
+    calls.client(srv, NAME)
     assert ue.wait_for(lambda: calls.all_ready(), 10.0)
-    answers = []
-    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=4), answers.append)
 
-    def answered():
-        calls.poll()
+    def ask(ue_id, timeout_s):
+        answers = []
+        calls.call(srv, NAME, srv.Request(ue_id=ue_id), answers.append)
+        ue.wait_for(lambda: (calls.poll(), answers)[1], timeout_s)
         return answers
-    assert ue.wait_for(answered, 8.0)
+    return ue, calls, seen, ask
+
+
+def test_a_call_whose_reply_is_lost_is_sent_again_and_answered(mw):
+    """A lost first reply: the call goes out again after ``retry_s`` and is answered.
+
+    The server's callback fails the first time, so nothing is sent back; nothing is given up.
+    """
+    _, calls, seen, ask = _lossy_server(mw, lambda n: n == 1, timeout_s=10.0, retry_s=0.3)
+    answers = ask(4, 8.0)
+    assert answers
     assert seen == [4, 4] and answers[0].interval_s == 0.7 and answers[0].ue_id == 4
     assert calls.resends == 1 and calls.timeouts == 0 and not calls.busy
 
@@ -118,25 +133,9 @@ def test_a_call_never_answered_is_resent_with_backoff_then_given_up(mw):
     Sends at 0, 0.2 and 0.6 s (the next would be at 1.4 s); a loaded host that stalls the
     loop may skip one, but without the doubling there would be five.
     """
-    srv = mw.get_service_type(INTERVAL)
-    ue = mw.Node('ue_0', argv=[])
-    ap = mw.Node('ap_0', argv=[])
-    seen = []
-
-    def never(request, response):
-        seen.append(int(request.ue_id))
-        raise RuntimeError('no reply')
-    ap.create_service(srv, '/ap_0/get_update_interval', never)
-    calls = ServiceCalls(ue, timeout_s=1.2, retry_s=0.2)
-    calls.client(srv, '/ap_0/get_update_interval')
-    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
-    answers = []
-    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=2), answers.append)
-
-    def ended():
-        calls.poll()
-        return answers
-    assert ue.wait_for(ended, 8.0)
+    ue, calls, seen, ask = _lossy_server(mw, lambda n: True, timeout_s=1.2, retry_s=0.2)
+    answers = ask(2, 8.0)
+    assert answers
     assert answers == [None] and calls.timeouts == 1
     assert 1 <= calls.resends <= 2
     assert ue.wait_for(lambda: len(seen) == calls.resends + 1, 2.0)
@@ -149,30 +148,8 @@ def test_once_replies_came_a_lost_one_is_asked_again_after_a_few_reply_times(mw)
     graph waits for every lost reply.
     """
     import time
-    srv = mw.get_service_type(INTERVAL)
-    ue = mw.Node('ue_0', argv=[])
-    ap = mw.Node('ap_0', argv=[])
-    seen = []
-
-    def drop_the_second(request, response):
-        seen.append(int(request.ue_id))
-        if len(seen) == 2:
-            raise RuntimeError('reply lost')
-        response.ue_id, response.valid, response.interval_s = request.ue_id, True, 0.1
-        return response
-    ap.create_service(srv, '/ap_0/get_update_interval', drop_the_second)
-    calls = ServiceCalls(ue, timeout_s=20.0, retry_s=5.0)
-    calls.client(srv, '/ap_0/get_update_interval')
-    assert ue.wait_for(lambda: calls.all_ready(), 10.0)
-    answers = []
-
-    def answered():
-        calls.poll()
-        return answers
-    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=1), answers.append)
-    assert ue.wait_for(answered, 5.0) and calls.reply_s is not None
-    answers.clear()
+    _, calls, seen, ask = _lossy_server(mw, lambda n: n == 2, timeout_s=20.0, retry_s=5.0)
+    assert ask(1, 5.0) and calls.reply_s is not None
     t0 = time.monotonic()
-    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=2), answers.append)
-    assert ue.wait_for(answered, 10.0)
+    assert ask(2, 10.0)
     assert time.monotonic() - t0 < 4.0 and calls.resends == 1 and seen == [1, 2, 2]

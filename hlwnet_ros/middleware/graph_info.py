@@ -98,14 +98,7 @@ class GraphCache:
             else:
                 self.participants.discard(key)
                 self._nodes.pop(key, None)
-        samples = ddspy_take(self._info_reader._ref, ANY_STATE, _BATCH)
-        for data, info in ([] if isinstance(samples, int) else samples):
-            if not info.valid_data:
-                continue
-            try:
-                msg = self._info_type.deserialize(data)
-            except CdrError:
-                continue
+        for msg in _take_discovery_info(self._info_reader, self._info_type):
             self._nodes[bytes(msg.gid.data)] = [
                 (n.node_name, n.node_namespace) for n in msg.node_entities_info_seq]
             for n in msg.node_entities_info_seq:
@@ -232,6 +225,19 @@ def _take_all(reader):
             return out
 
 
+def _take_discovery_info(reader, info_type):
+    """The ``ros_discovery_info`` samples ``reader`` holds, decoded (undecodable ones skipped)."""
+    samples = ddspy_take(reader._ref, ANY_STATE, _BATCH)
+    for data, info in ([] if isinstance(samples, int) else samples):
+        if not info.valid_data:
+            continue
+        try:
+            msg = info_type.deserialize(data)
+        except CdrError:
+            continue
+        yield msg
+
+
 def _ros_type(dds_type: str) -> str:
     """``pkg::msg::dds_::Name_`` -> ``pkg/msg/Name``."""
     parts = dds_type.split('::')
@@ -274,15 +280,8 @@ class NodeWriters:
 
     def refresh(self) -> bool:
         """Take what ``ros_discovery_info`` brought; whether anything came."""
-        samples = ddspy_take(self._reader._ref, ANY_STATE, _BATCH)
         came = False
-        for data, info in ([] if isinstance(samples, int) else samples):
-            if not info.valid_data:
-                continue
-            try:
-                msg = self._info_type.deserialize(data)
-            except CdrError:
-                continue
+        for msg in _take_discovery_info(self._reader, self._info_type):
             came = True
             prefix = bytes(msg.gid.data)[:12]
             writers = {}

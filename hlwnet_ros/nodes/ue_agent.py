@@ -364,7 +364,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         elif channel.host_ap != self._host_before:
             self.get_logger().warn(f'step {n}: the simulator has host {channel.host_ap}, '
                                    f'the APs {self._host_before}', throttle_duration_sec=5.0)
-        self.decisions.queue(landed, handover_busy=False)  # _signal_next keeps the newest
+        self.decisions.queue(landed, self.signalling.busy)
         self._signal_next(n)
 
     def _signal_next(self, n) -> None:
