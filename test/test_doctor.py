@@ -185,6 +185,9 @@ def test_rclpy_discovery_stays_on_this_host(tmp_path):
     assert '<useBuiltinTransports>false' in profile and 'SHM' not in profile
     # Fast DDS's default of 100 port tries left the 102nd process of a host deaf
     assert '<mutation_tries>150</mutation_tries>' in profile
+    # the kernel's default socket buffers dropped 8 % of a 20-UE graph's datagrams
+    assert f'<receiveBufferSize>{ros_env.SOCKET_BUFFER_B}</receiveBufferSize>' in profile
+    assert f'<sendBufferSize>{ros_env.SOCKET_BUFFER_B}</sendBufferSize>' in profile
     # a node process started with it (participants unknown) keeps it
     child = dict(env)
     assert ros_env.apply_discovery(child) == 'profile' and child == env

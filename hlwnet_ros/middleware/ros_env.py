@@ -16,8 +16,9 @@ A process that uses them needs, from its start:
   node, ``doctor``) gets ROS's own ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. A graph's
   processes get a generated Fast DDS profile of the same scope: UDPv4 on 127.0.0.1 only
   with room for 150 participant ports, 127.0.0.1 as the initial peer, no multicast
-  (ROS2_INTEROP.md section 0), ``mutation_tries`` raised to the same 150, and **no
-  shared-memory transport**. LOCALHOST holds only 32
+  (ROS2_INTEROP.md section 0), ``mutation_tries`` raised to the same 150, 4 MiB socket
+  buffers (:data:`SOCKET_BUFFER_B`: the default ones dropped 8 % of a graph's datagrams),
+  and **no shared-memory transport**. LOCALHOST holds only 32
   participants (measured: exactly 32 of 68 matched), and it brings Fast DDS's SHM
   transport, which a graph cannot afford: a node killed while it held an SHM port's
   interprocess mutex left the orchestrator blocked for good in
@@ -57,6 +58,14 @@ so index 120 would take the next domain's discovery port."""
 PROFILE_PARTICIPANTS = 150
 """``maxInitialPeersRange`` of the generated profile (participant ports probed on 127.0.0.1)
 and its ``mutation_tries`` (ports a participant tries for its own)."""
+SOCKET_BUFFER_B = 4 * 1024 * 1024
+"""Send and receive buffer of the generated profile's UDPv4 sockets, bytes (4 MiB).
+
+Fast DDS asks the kernel for its default (``net.core.rmem_default``: 212,992 B here), and a
+graph's bursts overflow it: a 20-UE, 5 s lockstep run on rclpy lost 94,830 of 1,168,960
+loopback datagrams (8 %, ``RcvbufErrors`` in ``/proc/net/snmp``), each loss answered by a
+reliable-QoS retransmission. With 4 MiB, 0 losses and 755,317 datagrams (-35 %). Linux
+grants at most ``net.core.rmem_max`` / ``wmem_max`` (4 MiB on this machine)."""
 REPO = Path(__file__).resolve().parents[2]
 PROFILE_NAME = 'fastdds_loopback.xml'
 """File name of the generated profile (in a run's ``dds/`` or a per-user temp folder)."""
@@ -72,6 +81,8 @@ LOOPBACK_PROFILE = f'''<?xml version="1.0" encoding="UTF-8"?>
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
       <maxInitialPeersRange>{PROFILE_PARTICIPANTS}</maxInitialPeersRange>
+      <sendBufferSize>{SOCKET_BUFFER_B}</sendBufferSize>
+      <receiveBufferSize>{SOCKET_BUFFER_B}</receiveBufferSize>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="hlwnet_loopback" is_default_profile="true">
