@@ -12,7 +12,7 @@ import pytest
 from hlwnet_ros.cli import run as run_cmd
 from hlwnet_ros.errors import ConfigError
 from hlwnet_ros.nodes import priority as priority_module
-from hlwnet_ros.nodes.realtime_pacing import RealtimePacer
+from hlwnet_ros.network.realtime_step import RealtimePacer
 from hlwnet_ros.nodes.signalling_delay import (commit_step, handover_delay_s,
                                                parse_signalling_delay)
 

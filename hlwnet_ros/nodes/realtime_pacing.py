@@ -41,58 +41,20 @@ clock starts, or why not: :mod:`.priority`).
 ``StepDone``, feedback, assignment, AP state) has arrived for ``step_timeout_s`` is
 declared lost, as in lockstep: its UEs get zero throughput from then on, the report names
 it, and ``hlwnet run`` exits 3.
+
+The bookkeeping (deadlines, liveness, the newest AP states, the booked decisions, the
+on-time judgement and the report's figures) is the pure core
+:class:`~hlwnet_ros.network.realtime_step.RealtimeStep`; :class:`RealtimeSimMixin` turns
+messages into its calls and publishes, times and logs for it.
 """
 
 import time
 
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.network.lockstep_step import assignment_decision, feedback_decision
+from hlwnet_ros.network.realtime_step import RUNNING, RealtimeStep
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import ap_view
-from hlwnet_ros.nodes.sim_runner import GraphDecision
-
-KEEP_LATE = 50
-"""Late steps listed in the report (`first_late_steps`)."""
-
-
-class RealtimePacer:
-    """Deadlines of a realtime run and its late steps (see the module docstring).
-
-    Args:
-        step_s: simulation step, seconds.
-        rtf: target real-time factor (> 0).
-    """
-
-    def __init__(self, step_s: float, rtf: float):
-        self.period_s = step_s / rtf
-        self.t0 = None
-        self.late = 0
-        self.served = 0
-        self.first_late = []
-        """The first :data:`KEEP_LATE` late steps (where to look)."""
-
-    def start(self, now: float) -> None:
-        """Step 0 begins at ``now`` (``time.monotonic()``)."""
-        self.t0 = now
-
-    def begins(self, n: int) -> float:
-        """The time step ``n`` begins at (monotonic seconds)."""
-        return self.t0 + n * self.period_s
-
-    def deadline(self, n: int) -> float:
-        """When step ``n`` must be done (monotonic seconds)."""
-        return self.t0 + (n + 1) * self.period_s
-
-    def record(self, step: int, late: bool) -> None:
-        """Count one served step."""
-        self.served += 1
-        self.late += int(late)
-        if late and len(self.first_late) < KEEP_LATE:
-            self.first_late.append(int(step))
-
-    @property
-    def late_fraction(self):
-        """Late steps / served steps (``None`` before the first step)."""
-        return self.late / self.served if self.served else None
 
 
 class RealtimeSimMixin:
@@ -102,25 +64,13 @@ class RealtimeSimMixin:
         """Realtime state; room_sim's own clock must be the wall clock."""
         p = self.params
         self.realtime = p.realtime
-        self.pacer = RealtimePacer(p.step_s, p.rtf) if self.realtime else None
-        self._rt_decisions = []
-        self._rt_states = {}
-        self._rt_state_at = {}
-        self._rt_heard = {}
-        self._rt_skipped = {}
-        self._rt_began_at = 0.0
-        self._rt_ap_delays = []
-        """Seconds from a step's beginning to the arrival of an AP's state of that step."""
-        self._rt_late_inputs = 0
-        self._rt_lags = []
-        """Seconds from each step's scheduled beginning to its inputs' publication."""
-        self.association_wait_s = None
-        """Wall seconds from step 0's inputs to the clock's start (every UE attached)."""
-        self.scheduling = None
-        """How the pacer's threads were scheduled (``SCHED_FIFO``, or why not)."""
         # with equal shares the APs publish only on change (access_point.RT_HEARTBEAT_S),
         # so a step's work is the simulator's own: it is late when begun past its deadline
-        self._aps_event_driven = p.scenario.allocation != 'pf'
+        self.rt = RealtimeStep(self.ue_nodes, self.ap_nodes, self.controller, p.step_s, p.rtf,
+                               event_driven_aps=p.scenario.allocation != 'pf',
+                               timeout_s=p.step_timeout_s) if self.realtime else None
+        self.scheduling = None
+        """How the pacer's threads were scheduled (``SCHED_FIFO``, or why not)."""
         if self.realtime:
             self._rt_raise_priority()
         if self.realtime and self.get_clock().ros_time_is_active:
@@ -139,43 +89,39 @@ class RealtimeSimMixin:
     def rt_on_step_done(self, msg) -> None:
         """A heartbeat: the sender is alive (a UE's carries its skipped steps)."""
         if msg.role == msg.ROLE_UE:
-            self._rt_heard[topics.ue_node(msg.entity_id)] = time.monotonic()
-            k = int(msg.entity_id)
-            self._rt_skipped[k] = max(self._rt_skipped.get(k, 0), int(msg.steps_skipped))
+            self.rt.heartbeat(topics.ue_node(msg.entity_id), time.monotonic(),
+                              steps_skipped=int(msg.steps_skipped))
         elif msg.role == msg.ROLE_CONTROLLER:
-            self._rt_heard[topics.CONTROLLER_NODE] = time.monotonic()
+            self.rt.heartbeat(topics.CONTROLLER_NODE, time.monotonic())
 
-    def rt_on_decision(self, node: str, msg) -> None:
-        """A decision: booked at the step being served when it arrived."""
-        self._rt_heard[node] = time.monotonic()
-        if self.controlled and node != topics.CONTROLLER_NODE:
-            return  # the agents echo the controller's hosts; its assignment is the decision
-        if self.phase in ('associating', 'running') and not self.barrier.is_lost(node):
-            self._rt_decisions.append(msg)
+    def rt_on_feedback(self, msg) -> None:
+        """A UE's decision: booked at the step being served when it arrived."""
+        self.rt.on_decision(topics.ue_node(msg.ue_id), time.monotonic(), feedback_decision(
+            msg.ue_id, msg.host_ap, msg.next_interval_s, msg.decision_runtime_s,
+            msg.effect_step))
+
+    def rt_on_assignment(self, msg) -> None:
+        """The controller's decision: booked at the step being served when it arrived."""
+        self.rt.on_decision(topics.CONTROLLER_NODE, time.monotonic(), assignment_decision(
+            self.params.n_ues, msg.hosts, msg.decision_runtime_s, msg.effect_step))
 
     def rt_on_ap_state(self, msg) -> None:
         """Keep each AP's newest state, and when it arrived."""
-        a = int(msg.ap_id)
-        now = time.monotonic()
-        self._rt_heard[topics.ap_node(a)] = now
-        old = self._rt_states.get(a)
-        if old is None or msg.step >= old.step:  # one writer: the later arrival is newer
-            self._rt_states[a] = msg
-            self._rt_state_at[a] = (int(msg.step), now)
-            if self.phase == 'running' and msg.step == self.runner.world.step:
-                self._rt_ap_delays.append(now - self._rt_began_at)
+        self.rt.on_ap_state(int(msg.ap_id), int(msg.step), msg, time.monotonic(),
+                            self.runner.world.step)
 
     # --- pacing ---------------------------------------------------------------------------
     def rt_begin_run(self) -> None:
         """Publish step 0 and wait for the initial association (the clock starts after)."""
-        now = time.monotonic()
-        nodes = [topics.ue_node(k) for k in range(self.params.n_ues)]
-        nodes += [topics.ap_node(a) for a in range(self.params.n_aps)]
-        nodes += [topics.CONTROLLER_NODE] if self.controlled else []
-        self._rt_heard = {node: now for node in nodes}
-        self._rt_associating_since = now
-        self.phase = 'associating'
+        self.rt.begin_run(time.monotonic())
         self._rt_publish_step()
+
+    def rt_tick(self) -> None:
+        """Run from ``tick``: start the clock once associated; then watch liveness."""
+        if self.rt.phase == RUNNING:
+            self.rt_check_lost()
+        else:
+            self.rt_try_start_clock()
 
     def rt_try_start_clock(self) -> None:
         """Start the wall clock once every live UE is attached (run from ``tick``).
@@ -189,22 +135,16 @@ class RealtimeSimMixin:
         """
         self.rt_check_lost()
         now = time.monotonic()
-        live_aps = [a for a in range(self.params.n_aps)
-                    if not self.barrier.is_lost(topics.ap_node(a))]
-        hosts, _ = ap_view({a: self._rt_states[a] for a in live_aps if a in self._rt_states},
-                           self.params.n_ues)
-        waiting = [k for k in range(self.params.n_ues)
-                   if hosts[k] < 0 and not self.barrier.is_lost(topics.ue_node(k))]
-        if waiting and now - self._rt_associating_since < self.params.step_timeout_s:
+        hosts, _ = ap_view(self.rt.live_states(), self.params.n_ues)
+        waiting = self.rt.unattached(hosts)
+        if waiting and not self.rt.association_timed_out(now):
             return
         if waiting:
             self.get_logger().warn(f'realtime: UEs {waiting} not attached after '
                                    f'{self.params.step_timeout_s:g} s; starting the clock')
-        self.pacer.start(now - self.pacer.period_s)
+        self.rt.start_clock(now)
         self._rt_fifo()
-        self._wall['first_step'] = self.pacer.t0
-        self.association_wait_s = now - self._rt_associating_since
-        self.phase = 'running'
+        self._wall['first_step'] = self.rt.pacer.t0
         self._rt_schedule_deadline(0)
 
     def _rt_fifo(self) -> None:
@@ -221,15 +161,10 @@ class RealtimeSimMixin:
         if error:
             self.get_logger().info(f'realtime: pacer at its nice value ({error})')
 
-    def _rt_begin(self) -> None:
-        n = self._rt_publish_step()
-        self._rt_lags.append(self._rt_began_at - self.pacer.begins(n))
-        self._rt_schedule_deadline(n)
-
     def _rt_publish_step(self) -> int:
         """Publish the current step's inputs and announce it to the APs; return the step."""
         n = self._publish_inputs()
-        self._rt_began_at = time.monotonic()
+        self.rt.began(n, time.monotonic())
         done = self._types[topics.UES_DONE]
         self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
                                                 role=done.ROLE_SIMULATOR))
@@ -237,59 +172,26 @@ class RealtimeSimMixin:
 
     def _rt_schedule_deadline(self, n: int) -> None:
         # an overdue deadline is served after one pass of the loop
-        self.one_shot_timer(self.pacer.deadline(n) - time.monotonic(), self._rt_due)
+        self.one_shot_timer(self.rt.pacer.deadline(n) - time.monotonic(), self._rt_due)
 
     def _rt_due(self) -> None:
         """The deadline of the current step: serve it, begin the next."""
-        if self.phase != 'running':
+        if self.rt.phase != RUNNING:
             return
-        self._rt_serve()
+        decisions, states = self.rt.serve(self.runner.world.step)
+        self._serve(decisions, states)
         if self.runner.done:
             self._finish()
         else:
-            self._rt_begin()
-
-    def _rt_serve(self) -> None:
-        n = self.runner.world.step
-        live = [a for a in range(self.params.n_aps) if not self.barrier.is_lost(topics.ap_node(a))]
-        deadline = self.pacer.deadline(n)
-        self._rt_late_inputs += int(self._rt_began_at > deadline)
-        on_time = self._rt_began_at <= deadline and (self._aps_event_driven or all(
-            self._rt_state_at.get(a, (-1, 0.0))[0] >= n and self._rt_state_at[a][1] <= deadline
-            for a in live))
-        self.pacer.record(n, late=not on_time)
-        states = {a: self._rt_states[a] for a in live if a in self._rt_states}
-        hosts, shares = ap_view(states, self.params.n_ues)
-        shares[self._lost_ues()] = 0.0
-        self._serve_with(self._rt_booked(), hosts, shares)
-
-    def _rt_booked(self) -> list:
-        """The decisions that arrived since the last step, as :class:`GraphDecision`."""
-        import numpy as np
-        out = []
-        for m in self._rt_decisions:
-            if hasattr(m, 'hosts'):  # a HostAssignment: every UE
-                out.append(GraphDecision(np.arange(self.params.n_ues),
-                                         np.asarray(m.hosts, dtype=np.int64), None,
-                                         float(m.decision_runtime_s), int(m.effect_step)))
-            else:
-                out.append(GraphDecision(np.array([m.ue_id]),
-                                         np.array([m.host_ap], dtype=np.int64),
-                                         np.array([m.next_interval_s]),
-                                         float(m.decision_runtime_s), int(m.effect_step)))
-        self._rt_decisions = []
-        return out
+            self._rt_schedule_deadline(self._rt_publish_step())
 
     def rt_check_lost(self) -> None:
         """Declare lost the nodes silent for ``step_timeout_s`` (run from ``tick``)."""
-        now, timeout = time.monotonic(), self.params.step_timeout_s
-        lost = sorted(node for node, t in self._rt_heard.items()
-                      if now - t > timeout and not self.barrier.is_lost(node))
-        for node in lost:
-            self.barrier.lost[node] = int(self.runner.world.step)
+        step = int(self.runner.world.step)
+        lost = self.rt.check_lost(time.monotonic(), step)
         if lost:
-            self.get_logger().error(f'step {self.runner.world.step}: nothing from '
-                                    f'{", ".join(lost)} for {timeout:g} s; declared lost, '
+            self.get_logger().error(f'step {step}: nothing from {", ".join(lost)} for '
+                                    f'{self.params.step_timeout_s:g} s; declared lost, '
                                     'going on without them')
 
     def rt_report(self, wall_s: float) -> dict:
@@ -300,23 +202,5 @@ class RealtimeSimMixin:
                'rtf_achieved': sim_s / wall_s if wall_s > 0 and sim_s > 0 else None,
                'late_steps': None, 'late_step_fraction': None, 'ue_steps_skipped': 0}
         if self.realtime:
-            out.update(late_steps=self.pacer.late, late_step_fraction=self.pacer.late_fraction,
-                       ue_steps_skipped=int(sum(self._rt_skipped.values())),
-                       ue_steps_skipped_max=int(max(self._rt_skipped.values(), default=0)),
-                       first_late_steps=self.pacer.first_late,
-                       late_inputs=self._rt_late_inputs,
-                       ap_state_delay_ms=_percentiles_ms(self._rt_ap_delays),
-                       begin_lag_ms=_percentiles_ms(self._rt_lags),
-                       association_wait_s=self.association_wait_s,
-                       scheduling=self.scheduling)
+            out.update(self.rt.report(), scheduling=self.scheduling)
         return out
-
-
-def _percentiles_ms(seconds) -> dict:
-    """p50 / p90 / p99 / max of ``seconds``, in ms (``None`` without values)."""
-    import numpy as np
-    if not seconds:
-        return {'p50': None, 'p90': None, 'p99': None, 'max': None}
-    ms = np.asarray(seconds) * 1e3
-    p50, p90, p99 = np.percentile(ms, [50, 90, 99])
-    return {'p50': float(p50), 'p90': float(p90), 'p99': float(p99), 'max': float(ms.max())}

@@ -19,6 +19,13 @@ lost AP, get zero throughput from then on. Before step 0 it waits (up to
 
 ``mode = realtime``: no barrier; the wall clock paces the steps and each is served at its
 deadline with what has arrived (:mod:`.realtime_pacing`).
+
+The step's state machines are pure cores: lockstep's phases, expected reports and decisions
+are :class:`~hlwnet_ros.network.lockstep_step.LockstepStep`, realtime's bookkeeping is
+:class:`~hlwnet_ros.network.realtime_step.RealtimeStep`. This node declares the parameters,
+creates the endpoints, turns each message into a call on its core and publishes what the
+core says. Its own ``phase``: ``'start'`` (waiting for the graph), ``'steps'``,
+``'finishing'`` (lingering after the last step), ``'done'``.
 """
 
 import json
@@ -29,8 +36,10 @@ import numpy as np
 
 from hlwnet_ros.errors import HlwnetError
 from hlwnet_ros.middleware import Node
+from hlwnet_ros.network.lockstep_step import (AP_STATE, APS, ASSIGNMENT, DONE, FEEDBACK, UES,
+                                              LockstepStep, assignment_decision,
+                                              feedback_decision)
 from hlwnet_ros.nodes import topics
-from hlwnet_ros.nodes.barrier import PhaseBarrier
 from hlwnet_ros.nodes.common import (UNKNOWN_NODE, GraphNodeMixin, endpoint_node_name,
                                      graph_node_names)
 from hlwnet_ros.nodes.conversions import (ap_view, channel_state_msg, f64_seq, i32_seq,
@@ -39,7 +48,7 @@ from hlwnet_ros.nodes.deciders import AGENT_DECIDERS, uses_controller
 from hlwnet_ros.nodes.process import main_for
 from hlwnet_ros.nodes.realtime_pacing import RealtimeSimMixin
 from hlwnet_ros.nodes.run_params import declare_run_params
-from hlwnet_ros.nodes.sim_runner import GraphDecision, GraphTrialRunner
+from hlwnet_ros.nodes.sim_runner import GraphTrialRunner
 
 REPORT_FILE = 'room_sim.json'
 
@@ -68,7 +77,11 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             self.cfg, self.cfg.seed, follow_aps=params.realtime or params.signalling_delay_s > 0,
             check_schedule=not params.realtime)
         self.controlled = uses_controller(params.policy)
-        self.barrier = PhaseBarrier(params.step_timeout_s)
+        self.ue_nodes = [topics.ue_node(k) for k in range(params.n_ues)]
+        self.ap_nodes = [topics.ap_node(a) for a in range(params.n_aps)]
+        self.controller = topics.CONTROLLER_NODE if self.controlled else None
+        self.lockstep = None if params.realtime else LockstepStep(
+            self.ue_nodes, self.ap_nodes, self.controller, params.step_timeout_s)
         self.phase = 'start'
         self._created = time.monotonic()
         self._finish_at = None
@@ -187,9 +200,14 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         return [f'the reader of {topics.THROUGHPUT} of {n}' for n in want if n not in readers]
 
     # --- reports from the graph ----------------------------------------------------------
+    @property
+    def core(self):
+        """The mode's core: :class:`LockstepStep` or :class:`RealtimeStep` (lost nodes)."""
+        return self.rt if self.realtime else self.lockstep
+
     def step_window(self, topic: str):
         """Lockstep: reports of the step the barrier is in (or the next)."""
-        step = self.barrier.step or 0
+        step = self.lockstep.step or 0
         return step, step + 1
 
     def on_step_done(self, msg) -> None:
@@ -197,49 +215,42 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
         if self.realtime:
             self.rt_on_step_done(msg)
         elif msg.role == msg.ROLE_UE:
-            self.barrier.arrive(msg.step, ('done', topics.ue_node(msg.entity_id)))
+            self.lockstep.report(msg.step, DONE, topics.ue_node(msg.entity_id))
         elif msg.role == msg.ROLE_CONTROLLER:
-            self.barrier.arrive(msg.step, ('done', topics.CONTROLLER_NODE))
+            self.lockstep.report(msg.step, DONE, topics.CONTROLLER_NODE)
 
     def on_feedback(self, msg) -> None:
         """A UE reported its update (its decision)."""
         if self.realtime:
-            self.rt_on_decision(topics.ue_node(msg.ue_id), msg)
+            self.rt_on_feedback(msg)
             return
-        self.barrier.arrive(msg.step, ('feedback', topics.ue_node(msg.ue_id)), msg)
+        self.lockstep.report(msg.step, FEEDBACK, topics.ue_node(msg.ue_id), feedback_decision(
+            msg.ue_id, msg.host_ap, msg.next_interval_s, msg.decision_runtime_s,
+            msg.effect_step))
 
     def on_assignment(self, msg) -> None:
         """The controller decided for all UEs."""
         if self.realtime:
-            self.rt_on_decision(topics.CONTROLLER_NODE, msg)
+            self.rt_on_assignment(msg)
             return
-        self.barrier.arrive(msg.step, ('assignment', topics.CONTROLLER_NODE), msg)
+        self.lockstep.report(msg.step, ASSIGNMENT, topics.CONTROLLER_NODE, assignment_decision(
+            self.params.n_ues, msg.hosts, msg.decision_runtime_s, msg.effect_step))
 
     def on_ap_state(self, msg) -> None:
         """An AP allocated the step."""
         if self.realtime:
             self.rt_on_ap_state(msg)
             return
-        self.barrier.arrive(msg.step, ('ap_state', topics.ap_node(msg.ap_id)), msg)
+        self.lockstep.report(msg.step, AP_STATE, topics.ap_node(msg.ap_id), msg)
 
-    # --- the lockstep loop -----------------------------------------------------------------
+    # --- the loop ------------------------------------------------------------------------
     def tick(self) -> None:
         """Advance the phase machine (runs after every spin)."""
         super().tick()
         if self.phase == 'start':
             self._start()
-        elif self.phase == 'running':
-            self.rt_check_lost()
-        elif self.phase == 'associating':
-            self.rt_try_start_clock()
-        elif self.phase in ('ues', 'aps'):
-            if self.barrier.expired():
-                lost = self.barrier.declare_missing_lost()
-                self.get_logger().error(f'step {self.barrier.step}: no report from '
-                                        f'{", ".join(lost)} for {self.barrier.timeout_s:g} s; '
-                                        'declared lost, going on without them')
-            if self.barrier.complete:
-                (self._close_ue_phase if self.phase == 'ues' else self._serve)()
+        elif self.phase == 'steps':
+            self.rt_tick() if self.realtime else self._lockstep_tick()
         elif self.phase == 'finishing' and time.monotonic() >= self._finish_at:
             if self.realtime:  # the UEs' last heartbeats (steps skipped) came in meanwhile
                 self._write_report(self.report())
@@ -253,6 +264,7 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             if time.monotonic() - self._matched_at < self.start_delay_s:
                 return
             self._wall['first_step'] = time.monotonic()
+            self.phase = 'steps'
             (self.rt_begin_run if self.realtime else self._begin_step)()
             return
         if time.monotonic() - self._created > self.start_timeout_s:
@@ -275,58 +287,38 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             pub.publish(channel_state_msg(self._channel_type, state, k, hosts[k], now))
         return n
 
+    # --- lockstep --------------------------------------------------------------------------
     def _begin_step(self) -> None:
         """Publish the step's clock, snapshot and channel states; open the UE phase."""
-        runner = self.runner
         n = self._publish_inputs()
-        keys = [('done', topics.ue_node(k)) for k in range(self.params.n_ues)]
-        due = runner.scheduler.due(n)
-        if self.controlled:
-            keys.append(('done', topics.CONTROLLER_NODE))
-            if len(due):
-                keys.append(('assignment', topics.CONTROLLER_NODE))
-        keys += [('feedback', topics.ue_node(k)) for k in due]
-        self.barrier.open(n, keys)
-        self.phase = 'ues'
+        self.lockstep.begin(n, self.runner.scheduler.due(n))
 
-    def _close_ue_phase(self) -> None:
-        n = self.barrier.step
-        self._decisions = self._collect_decisions()
-        done = self._types[topics.UES_DONE]
-        self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
-                                                role=done.ROLE_SIMULATOR))
-        self.barrier.open(n, [('ap_state', topics.ap_node(a))
-                              for a in range(self.params.n_aps)])
-        self.phase = 'aps'
+    def _lockstep_tick(self) -> None:
+        """Log the nodes the barrier gave up on; publish what a closed phase calls for."""
+        lost, closed = self.lockstep.poll()
+        if lost:
+            self.get_logger().error(f'step {self.lockstep.step}: no report from '
+                                    f'{", ".join(lost)} for '
+                                    f'{self.lockstep.barrier.timeout_s:g} s; '
+                                    'declared lost, going on without them')
+        if closed == UES:
+            n = self.lockstep.step
+            done = self._types[topics.UES_DONE]
+            self.pubs[topics.UES_DONE].publish(done(stamp=self.stamp_of(n), step=n,
+                                                    role=done.ROLE_SIMULATOR))
+        elif closed == APS:
+            self._serve(self.lockstep.decisions, self.lockstep.ap_states())
+            if self.runner.done:
+                self._finish()
+            else:
+                self._begin_step()
 
-    def _collect_decisions(self) -> list:
-        if self.controlled:
-            out = []
-            for msg in self.barrier.payloads('assignment').values():
-                ues = np.arange(self.params.n_ues)
-                out.append(GraphDecision(ues, np.asarray(msg.hosts, dtype=np.int64), None,
-                                         float(msg.decision_runtime_s), int(msg.effect_step)))
-            return out
-        feedback = sorted(self.barrier.payloads('feedback').values(), key=lambda m: m.ue_id)
-        return [GraphDecision(np.array([m.ue_id]), np.array([m.host_ap], dtype=np.int64),
-                              np.array([m.next_interval_s]), float(m.decision_runtime_s),
-                              int(m.effect_step)) for m in feedback]
-
-    def _serve(self) -> None:
-        """Land, serve and advance; publish the step's throughput."""
+    # --- serving (both modes) ----------------------------------------------------------------
+    def _serve(self, decisions, ap_states: dict) -> int:
+        """Perform the step with ``decisions`` and ``{ap_id: ApState}``; publish its throughput."""
         runner = self.runner
-        states = {int(m.ap_id): m for m in self.barrier.payloads('ap_state').values()}
-        hosts, shares = ap_view(states, self.params.n_ues)
-        shares[self._lost_ues()] = 0.0  # a UE whose agent is gone receives nothing
-        self._serve_with(self._decisions, hosts, shares)
-        if runner.done:
-            self._finish()
-        else:
-            self._begin_step()
-
-    def _serve_with(self, decisions, hosts, shares) -> int:
-        """Perform the step with these decisions and shares; publish its throughput."""
-        runner = self.runner
+        hosts, shares = ap_view(ap_states, self.params.n_ues)
+        shares[self.core.lost_ues()] = 0.0  # a UE whose agent is gone receives nothing
         n = runner.step_with(decisions, hosts, shares)
         self._step_wall_s.append(time.perf_counter() - self._step_started)
         thr = runner.last_throughput
@@ -334,11 +326,6 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             stamp=self.stamp_of(n), step=n, n_ues=len(thr), throughput_mbps=f64_seq(thr),
             association=i32_seq(runner.last_hosts), network_throughput_mbps=float(thr.sum())))
         return n
-
-    def _lost_ues(self) -> list:
-        """The UEs whose agent has been declared lost."""
-        return [k for k in range(self.params.n_ues)
-                if self.barrier.is_lost(topics.ue_node(k))]
 
     def _finish(self) -> None:
         self._wall['last_step'] = time.monotonic()
@@ -349,6 +336,8 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             f'{", ".join(report["lost"]) or "none"}; association mismatches '
             f'{report["association_mismatches"]}')
         self._write_report(report)
+        if self.realtime:
+            self.rt.finish()
         self.phase = 'finishing'
         self._finish_at = time.monotonic() + self.linger_s
 
@@ -368,11 +357,11 @@ class RoomSim(RealtimeSimMixin, GraphNodeMixin, Node):
             'lockstep_wall_s': wall,
             'steps_per_s': runner.steps_served / wall if wall > 0 else None,
             'step_wall_us': _spread(self._step_wall_s),
-            'lost': dict(self.barrier.lost),
+            'lost': dict(self.core.lost),
             'association_mismatches': runner.association_mismatches,
             'effect_mismatches': runner.effect_mismatches,
             'schedule_mismatches': runner.schedule_mismatches,
-            'stray_reports': self.barrier.stray,
+            'stray_reports': 0 if self.realtime else self.lockstep.barrier.stray,
             'dropped': self.checks.report(),
             'throughput_mbps': result.throughput_mbps,
             'handovers': {'hho': result.hho, 'vho': result.vho},
