@@ -212,6 +212,58 @@ def test_rclpy_discovery_stays_on_this_host(tmp_path):
         ros_env.apply_discovery(missing, participants=10)
 
 
+SOCKET_SIZES = """
+import json, os, socket
+import rclpy
+rclpy.init()
+node = rclpy.create_node('socket_buffer_probe')
+sizes = []
+for fd in os.listdir('/proc/self/fd'):
+    try:
+        if not os.readlink(f'/proc/self/fd/{fd}').startswith('socket:'):
+            continue
+        sock = socket.socket(fileno=os.dup(int(fd)))
+    except OSError:
+        continue
+    if sock.type == socket.SOCK_DGRAM:
+        sizes.append([sock.getsockopt(socket.SOL_SOCKET, opt)
+                      for opt in (socket.SO_RCVBUF, socket.SO_SNDBUF)])
+    sock.close()
+print(json.dumps(sizes))
+os._exit(0)  # rclpy's shutdown adds nothing to check
+"""
+"""A rclpy process that prints ``[SO_RCVBUF, SO_SNDBUF]`` of each of its UDP sockets."""
+
+
+@pytest.mark.skipif(not backend.rclpy_available(), reason='the ROS 2 Jazzy wheels are not '
+                    'built (make venv)')
+def test_rclpy_graph_sockets_get_the_profiles_buffers(tmp_path):
+    """Fast DDS applies the profile's buffer sizes: read back from a live process's sockets."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from hlwnet_ros.middleware import ros_env
+    from hlwnet_ros.middleware.testing import domain_for
+    limits = {name: int(Path(f'/proc/sys/net/core/{name}').read_text())
+              for name in ('rmem_default', 'rmem_max', 'wmem_max')}
+    if min(limits['rmem_max'], limits['wmem_max']) <= limits['rmem_default']:
+        pytest.skip(f'this kernel grants no buffer above its default ({limits})')
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
+    env = ros_env.process_environment(dict(env, ROS_DOMAIN_ID=str(domain_for('sockets'))))
+    assert ros_env.apply_discovery(env, participants=10, profile_dir=tmp_path) == 'profile'
+    result = subprocess.run([sys.executable, '-c', SOCKET_SIZES], env=env, timeout=120,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    sizes = json.loads(result.stdout.strip().splitlines()[-1])
+    # Linux reports twice what it granted, and grants at most rmem_max / wmem_max
+    want_rcv = 2 * min(ros_env.SOCKET_BUFFER_B, limits['rmem_max'])
+    want_snd = 2 * min(ros_env.SOCKET_BUFFER_B, limits['wmem_max'])
+    assert max(rcv for rcv, _ in sizes) == want_rcv, sizes
+    assert max(snd for _, snd in sizes) == want_snd, sizes
+
+
 def test_rclpy_process_environment_skips_the_bootstrap_reexec():
     """Library path, ament prefix and the wheels' guard are set for a node process."""
     import sys
