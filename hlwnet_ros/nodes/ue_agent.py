@@ -4,7 +4,8 @@ Per step ``n`` (lockstep, :mod:`.room_sim` waits for every agent):
 
 1. wait for its inputs: ``/ue_<k>/channel_state`` of step ``n``; if the UE is due and its
    policy needs the network, the snapshot (``oracle``) or the others' last feedback
-   (``last-reported``); with a controller-run policy, the host assignment;
+   (``last-reported``); with a controller-run policy, the host assignment (the pure core
+   :class:`~hlwnet_ros.network.ue_step.UeStep` keeps them and says when they are complete);
 2. if due (the same schedule as the engine's :class:`~hlwnet_ros.engine.scheduler.
    Scheduler`), decide: its :mod:`decider <.deciders>` (ATCNN in numpy, MS-ATCNN asking
    the new host AP's MSNN), or the controller's host; publish ``UeFeedback`` with the host,
@@ -30,6 +31,7 @@ import numpy as np
 from hlwnet_ros.engine.scheduler import lag_steps
 from hlwnet_ros.middleware import Node
 from hlwnet_ros.network.decision_queue import DecisionQueue
+from hlwnet_ros.network.ue_step import STATE, UeStep
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.calls import ServiceCalls
 from hlwnet_ros.nodes.common import GraphNodeMixin, check_id
@@ -62,21 +64,19 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                               'network-centric and needs an update interval > 0 s')
         self.needs_network = not self.controlled and self.decider.needs_network
         self.last_reported = params.condition_info == 'last-reported' and self.needs_network
-        self.step = 0
-        """The step this agent works on next."""
+        self.core = UeStep(self.ue, params.n_ues, params.n_steps, controlled=self.controlled,
+                           needs_network=self.needs_network, last_reported=self.last_reported,
+                           step_timeout_s=params.step_timeout_s,
+                           service_timeout_s=params.service_timeout_s)
+        """The lockstep step: its inputs, their completeness, the others' reports."""
         self.host = -1
         """Host AP as signalled to the APs (-1 before the initial association)."""
         self.decisions = DecisionQueue(
             params.step_s, params.interval_steps if self.schedule == 'network' else None)
         """When this UE decides and which handovers its decisions start (the pure core)."""
         self._host_before = -1
-        self._inputs = {}
-        self._busy = False
         self._ready = False
         self._started = 0.0
-        self._heard_at = 0.0
-        self._reports = {}
-        self._others_due = np.zeros(params.n_ues, dtype=np.int64)
         self._make_endpoints()
         bag = params.expect_recorder and bool(self.declare_parameter(
             'output_dir', '', "the run's folder: with a bag recorded there, the clients "
@@ -129,6 +129,11 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
                                      validate=message_validator(n_ues=n_ues, n_aps=n_aps))
         self.subscribe_topology()
 
+    @property
+    def step(self) -> int:
+        """The step this agent works on next (lockstep)."""
+        return self.core.step
+
     def step_window(self, topic: str):
         """Lockstep: the step this agent works on (or the next); others' feedback: not ahead."""
         if topic == topics.FEEDBACK:
@@ -148,9 +153,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         """This UE's channel state: the step's trigger."""
         if self.realtime:
             self.rt_on_channel_state(msg)
-        elif msg.step == self.step and msg.ue_id == self.ue and 'channel' not in self._inputs:
-            self._inputs['channel'] = msg
-            self._heard_at = time.monotonic()
+        elif msg.ue_id == self.ue and self.core.take_channel(msg.step, msg, time.monotonic()):
             if self.needs_network:
                 self.deliver_pending(self._snapshot_sub)
             self._try_start()
@@ -159,26 +162,23 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         """Keep the raw snapshot of the current step (decoded only if a decision needs it)."""
         if self.realtime:
             self.rt_on_snapshot(data)
-        elif raw_step(data) == self.step:
+        elif self.core.take_snapshot(raw_step(data), data):
             # keep every candidate: a malformed one is dropped when decoded
-            self._inputs.setdefault('snapshot', []).append(data)
             self._try_start()
 
     def on_assignment(self, msg) -> None:
         """The controller's hosts for the current step."""
         if self.realtime:
             self.rt_on_assignment(msg)
-        elif msg.step == self.step:
-            self._inputs['assignment'] = msg
+        elif self.core.take_assignment(msg.step, msg):
             self._try_start()
 
     def on_feedback(self, msg) -> None:
         """Another UE's report (``last-reported``): its row and when it reports next."""
         j = int(msg.ue_id)
         if j != self.ue:
-            self._reports[j] = feedback_row(msg)
-            self._others_due[j] = int(msg.step) + self.decisions.interval_steps(
-                msg.next_interval_s)
+            self.core.report(j, feedback_row(msg), int(msg.step),
+                             self.decisions.interval_steps(msg.next_interval_s))
             if not self.realtime:  # realtime decides on whatever reports have arrived
                 self._try_start()
 
@@ -193,48 +193,30 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         return self.decisions.next_due
 
     def _inputs_complete(self) -> bool:
-        if 'channel' not in self._inputs:
-            return False
-        if not self.due(self.step):
-            return True
-        if self.controlled:
-            return 'assignment' in self._inputs or self._controller_silent()
-        if self.needs_network and self._state(self.step) is None:
+        """Ask the core; decode a snapshot first if the decision needs one, log its warnings."""
+        core, now = self.core, time.monotonic()
+        due = self.due(core.step)
+        if due and self.needs_network and core.inputs.channel is not None:
+            self._state(core.step)  # the first well-formed candidate that came, if any
+        got = core.readiness(due, now)
+        if got.waiting_for == STATE:
             self.set_subscription_waking(self._snapshot_sub, True)  # wake when it comes
-            return False
-        if self.last_reported:
-            others = np.delete(self._others_due, self.ue)
-            if np.all(others >= self.step):
-                return True
-            if time.monotonic() - self._heard_at < self.params.service_timeout_s:
-                return False
-            late = [int(j) for j in np.flatnonzero(self._others_due < self.step) if j != self.ue]
-            self.get_logger().warn(f'step {self.step}: no report from UEs {late}; deciding on '
-                                   'their older reports', throttle_duration_sec=5.0)
-        return True
-
-    def _controller_silent(self) -> bool:
-        """No assignment for half the step timeout: keep the host (the controller is lost).
-
-        Half, so room_sim hears this agent before it would declare it lost as well.
-        """
-        waited = time.monotonic() - self._heard_at
-        if waited < self.params.step_timeout_s / 2:
-            return False
-        self.get_logger().warn(f'step {self.step}: no assignment from the controller in '
-                               f'{waited:.1f} s; keeping host {self.host}',
-                               throttle_duration_sec=5.0)
-        self._inputs['assignment'] = None
-        return True
+        elif got.silent_s is not None:  # the controller is lost (room_sim hears us first)
+            self.get_logger().warn(f'step {core.step}: no assignment from the controller in '
+                                   f'{got.silent_s:.1f} s; keeping host {self.host}',
+                                   throttle_duration_sec=5.0)
+        elif got.late:
+            self.get_logger().warn(f'step {core.step}: no report from UEs {list(got.late)}; '
+                                   'deciding on their older reports', throttle_duration_sec=5.0)
+        return got.ready
 
     def _try_start(self) -> None:
-        if self._busy or self.step >= self.params.n_steps or not self._inputs_complete():
+        if not self.core.can_start() or not self._inputs_complete():
             return
         if not self._ready:
             self._wait_until_heard()
-        self._busy = True
+        n = self.core.start()
         self._started = time.perf_counter()
-        n = self.step
         self._host_before = self.host  # what the simulator's channel state shows
         self.signalling.complete_due(n, lambda: self._run_step(n))
 
@@ -265,9 +247,9 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
 
     def _decide(self, n: int) -> None:
         if self.controlled:
-            msg = self._inputs['assignment']
+            msg = self.core.inputs.assignment
             if msg is None:  # the controller is silent: report keeping the host
-                keep = self.host if self.host >= 0 else int(self._inputs['channel'].host_ap)
+                keep = self.host if self.host >= 0 else int(self.core.inputs.channel.host_ap)
                 self._decided(n, keep, self.params.interval_s, 0.0, n)
                 return
             self._decided(n, int(msg.hosts[self.ue]), self.params.interval_s,
@@ -296,18 +278,13 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self.calls.call(srv, topics.interval_service(host), request, answered)
 
     def _observation(self, n: int):
-        channel = self._inputs['channel']
+        channel = self.core.inputs.channel
         if not self.needs_network:
             return self._own_row_observation(n, channel)
         state = self._state(n)
         if not self.last_reported:
             return state_observation(state)
-        rows = []
-        for j in range(self.params.n_ues):
-            if j == self.ue or self._others_due[j] == n or j not in self._reports:
-                rows.append(_state_row(state, j))
-            else:
-                rows.append(self._reports[j])
+        rows = self.core.observation_rows(n, lambda j: _state_row(state, j))
         return observation(n, state.time_s, rows, state.association,
                            lambda s: capacity_mbps(s, self.params.scenario))
 
@@ -317,23 +294,22 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
 
     def _state(self, n: int):
         """The network of step ``n`` from the first well-formed snapshot received (or None)."""
-        if 'state' not in self._inputs:
-            candidates = self._inputs.get('snapshot', [])
-            while candidates:
-                msg = decode(self._snapshot_type, candidates.pop(0), self.get_logger(),
-                             n_ues=self.params.n_ues, n_aps=self.params.n_aps)
-                if msg is not None and msg.step == n:
-                    self._inputs['state'] = snapshot_state(msg)
-                    self.set_subscription_waking(self._snapshot_sub, False)
-                    break
-        return self._inputs.get('state')
+        inputs = self.core.inputs
+        while inputs.state is None and inputs.snapshots:
+            msg = decode(self._snapshot_type, inputs.snapshots.pop(0), self.get_logger(),
+                         n_ues=self.params.n_ues, n_aps=self.params.n_aps)
+            if msg is not None and msg.step == n:
+                inputs.state = snapshot_state(msg)
+                self.set_subscription_waking(self._snapshot_sub, False)
+        return inputs.state
 
     def _decided(self, n, host, interval_s, runtime_s, effect=None) -> None:
         """Book the decision, report it, then land what is due."""
         if effect is None:
             effect = n + lag_steps(self._delay_s(runtime_s), self.params.step_s)
         self.decisions.book(n, host, interval_s, effect)
-        self._publish_feedback(n, self._inputs['channel'], host, interval_s, runtime_s, effect)
+        self._publish_feedback(n, self.core.inputs.channel, host, interval_s, runtime_s,
+                               effect)
         self._land(n)
 
     def _publish_feedback(self, n, ch, host, interval_s, runtime_s, effect) -> None:
@@ -358,7 +334,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
             self.rt_land(n)
             return
         landed = self.decisions.land(n)
-        channel = self._inputs['channel']
+        channel = self.core.inputs.channel
         if self.host < 0:  # step 0: associate with the final landed host, else SSS's
             landed = [landed[-1] if landed else int(channel.host_ap)]
         elif channel.host_ap != self._host_before:
@@ -377,7 +353,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         if target is None:
             self._finish_step(n)
             return
-        self._handover(n, target, self._inputs['channel'], lambda: self._signal_next(n))
+        self._handover(n, target, self.core.inputs.channel, lambda: self._signal_next(n))
 
     def _handover(self, n, target, channel, then) -> None:
         """Start the handover to ``target``; ``then()`` when it ended or turned pending."""
@@ -391,9 +367,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self.done_pub.publish(self._done_type(
             stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE, entity_id=self.ue,
             compute_s=time.perf_counter() - self._started, feedback_sent=self.feedback_sent))
-        self.step = n + 1
-        self._inputs = {}
-        self._busy = False
+        self.core.finish(n)
 
     def tick(self) -> None:
         """Drive service readiness waits and timeouts, and late reports."""
@@ -401,7 +375,7 @@ class UeAgent(RealtimeAgentMixin, GraphNodeMixin, Node):
         self.calls.poll()
         if self.realtime:
             self.rt_tick()
-        elif not self._busy and 'channel' in self._inputs:
+        elif self.core.waiting:
             self._try_start()
 
 

@@ -30,6 +30,7 @@ waits for a discovery, and no endpoint announcement interrupts the run.
 import time
 
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.network.ue_step import UeInputs
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import raw_step
 
@@ -111,7 +112,6 @@ class RealtimeAgentMixin:
             self._rt_t0 = min(self._rt_t0, now - int(msg.step) * self._rt_period_s)
         if self._rt_latest is None or msg.step > self._rt_latest.step:
             self._rt_latest = msg
-            self._heard_at = now
 
     def rt_on_snapshot(self, data) -> None:
         """Keep the newest raw snapshots (decoded only when a decision needs one)."""
@@ -166,11 +166,11 @@ class RealtimeAgentMixin:
         due = not self.controlled and n >= self.next_due
         if not due and self.host >= 0:
             return  # nothing to do at this step (a controller-run UE acts on assignments)
-        self._inputs = {'channel': channel}
+        self.core.inputs = UeInputs(channel=channel)
         if self.needs_network:
             self.deliver_pending(self._snapshot_sub)  # it does not wake the loop by itself
         if due and self.needs_network:
-            self._inputs['snapshot'] = list(self._rt_snapshots.get(n, []))
+            self.core.inputs.snapshots = list(self._rt_snapshots.get(n, []))
             if self._state(n) is None:
                 self.set_subscription_waking(self._snapshot_sub, True)
                 return  # its snapshot is still on the way (or a newer step comes first)
@@ -189,7 +189,7 @@ class RealtimeAgentMixin:
         """Land the decision of step ``n`` now, start its handover, finish the step."""
         landed = self.decisions.land(n)
         if self.host < 0 and not self.signalling.busy and not self.decisions.targets:
-            landed = [landed[-1] if landed else int(self._inputs['channel'].host_ap)]
+            landed = [landed[-1] if landed else int(self.core.inputs.channel.host_ap)]
         self.decisions.queue(landed, self.signalling.busy)
         self.rt_signal()
         self._rt_finish(n, decided=bool(landed))
@@ -213,7 +213,7 @@ class RealtimeAgentMixin:
             self._rt_heartbeat(n, time.perf_counter() - self._started)
         for old in [s for s in self._rt_snapshots if s <= n]:
             del self._rt_snapshots[old]
-        self._inputs = {}
+        self.core.inputs = UeInputs()
         self._rt_busy = False
         self._rt_plan_wake()
 
