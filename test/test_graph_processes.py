@@ -33,6 +33,8 @@ def test_separate_processes_equal_the_engine(domain, tmp_path):
     assert graph['processes'] == 10 and set(graph['rss_mb_by_kind']) == {
         'room_sim', 'access_point', 'ue_agent', 'lb_controller', 'metrics_recorder',
         'visualizer'}
+    for kind, mem in graph['rss_mb_by_kind'].items():  # shared library pages split: PSS
+        assert 0 < mem['max_private_mb'] <= mem['max_pss_mb'] <= mem['max_mb'], (kind, mem)
     assert all(n['exit_code'] == 0 for n in graph['nodes'].values())
     assert (tmp_path / 'run' / 'logs' / 'ue_3.log').is_file()
     assert bag_problems(tmp_path / 'run', cfg.n_steps, cfg.scenario.step_s) == []

@@ -5,8 +5,10 @@ Rows (``--quick``: small and short variants of each):
 * ``graph-lockstep``: 50 UEs + 17 APs + room_sim + metrics_recorder (69 processes), 10 s
   at 5 m/s (1000 steps). It reports ``discovery_s`` (start of the processes to the whole
   graph matched), ``lockstep_wall_s`` (step 0 to the last step), ``steps_per_s``, the
-  per-step wall time (``median_us`` ...) and ``rss_mb`` (peak RSS, max per node kind).
-  Targets on 2 cores: <= 60 s of lockstep for the full run, <= 80 MB per UE agent.
+  per-step wall time (``median_us`` ...) and ``rss_mb`` (peak RSS, max per node kind), with
+  ``pss_mb`` and ``private_mb`` beside it (the same with the library pages every process
+  shares split among them, and without them: what one more node costs).
+  Targets on 2 cores: <= 60 s of lockstep for the full run, <= 80 MB RSS per UE agent.
 * ``graph-realtime``: 20 UEs, one process per node, 30 s at rtf 1.0;
 * ``graph-realtime-compose``: 50 UEs, every node in one process, 30 s at rtf 1.0;
 * ``graph-markers``: what the markers cost: :data:`MARKER_PAIRS` interleaved pairs of the
@@ -162,6 +164,10 @@ def _common(name, cfg, outcome, msnn) -> dict:
         'discovery_s': graph.get('discovery_s'), 'run_wall_s': graph.get('lockstep_wall_s'),
         'steps_per_s': graph.get('steps_per_s'),
         'rss_mb': {kind: v['max_mb'] for kind, v in graph.get('rss_mb_by_kind', {}).items()},
+        'pss_mb': {kind: v.get('max_pss_mb')
+                   for kind, v in graph.get('rss_mb_by_kind', {}).items()},
+        'private_mb': {kind: v.get('max_private_mb')
+                       for kind, v in graph.get('rss_mb_by_kind', {}).items()},
         'startup_cpu_s': graph.get('startup_cpu_s'), 'run_cpu_s': graph.get('run_cpu_s'),
         'run_cpu_s_by_kind': graph.get('run_cpu_s_by_kind'),
         'handover_e2e_p50_ms': latency.get('p50'), 'handover_e2e_p99_ms': latency.get('p99'),

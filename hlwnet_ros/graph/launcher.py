@@ -77,6 +77,10 @@ class NodeProcess:
         self.started_at = None
         self.ended_at = None
         self.peak_rss_mb = None
+        self.peak_pss_mb = None
+        """Peak proportional set size: the RSS with each shared page split among its users."""
+        self.peak_private_mb = None
+        """Peak private (unshared) memory, the unique set size: what this process alone adds."""
         self.stopped_by = None
         """Signal name that ended it (``None`` when it exited by itself)."""
 
@@ -127,6 +131,31 @@ class NodeProcess:
         for line in text.splitlines():
             if line.startswith('VmHWM:'):
                 self.peak_rss_mb = int(line.split()[1]) / 1024.0
+
+    def sample_shared_memory(self) -> None:
+        """Read PSS and private memory (``smaps_rollup``); keep the peaks seen.
+
+        A node's RSS counts every page of the libraries it maps (Python, numpy, rclpy, Fast
+        DDS), which all the graph's processes share; PSS and the private memory say what one
+        more node costs. Slower to read than ``status``: sampled once a second.
+        """
+        if not self.alive:
+            return
+        try:
+            text = Path(f'/proc/{self.proc.pid}/smaps_rollup').read_text()
+        except OSError:  # gone, or a kernel older than 4.14
+            return
+        kb = {}
+        for line in text.splitlines()[1:]:
+            name, _, rest = line.partition(':')
+            if rest.strip().endswith('kB'):
+                kb[name] = int(rest.split()[0])
+        if 'Pss' not in kb:
+            return
+        pss = kb['Pss'] / 1024.0
+        private = (kb.get('Private_Clean', 0) + kb.get('Private_Dirty', 0)) / 1024.0
+        self.peak_pss_mb = max(pss, self.peak_pss_mb or 0.0)
+        self.peak_private_mb = max(private, self.peak_private_mb or 0.0)
 
     def signal(self, sig) -> None:
         """Send ``sig`` to the process group."""

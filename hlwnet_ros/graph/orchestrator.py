@@ -220,6 +220,7 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         mw.shutdown()
     for p in procs:
         p.sample_rss()
+        p.sample_shared_memory()
     stop_all(procs)
     if on_rclpy:  # what a killed Fast DDS process left in /dev/shm
         from hlwnet_ros.middleware.ros_env import clean_stale_shm
@@ -328,6 +329,7 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
         if time.monotonic() - last_rss > 1.0:
             for p in procs:
                 p.sample_rss()
+                p.sample_shared_memory()
             last_rss = time.monotonic()
         mw.spin_once(probe, timeout_sec=POLL_S)
     failed = [p for p in procs if p.name in finishers and p.returncode not in (0, None)]
@@ -355,6 +357,7 @@ def _outcome(cfg, opts, procs, timings, problem) -> RunOutcome:
     sim = _read_json(out / 'room_sim.json')
     nodes = {p.name: {'kind': p.executable, 'exit_code': p.returncode,
                       'stopped_by': p.stopped_by, 'peak_rss_mb': p.peak_rss_mb,
+                      'peak_pss_mb': p.peak_pss_mb, 'peak_private_mb': p.peak_private_mb,
                       'run_cpu_s': _run_cpu(p), 'log': str(p.log_path)} for p in procs}
     lost = dict((sim or {}).get('lost', {}))
     early = {p.name: p.returncode for p in procs if p.stopped_by is None
@@ -439,14 +442,25 @@ def cpu_by_kind(procs) -> dict:
 
 
 def rss_by_kind(procs) -> dict:
-    """``{kind: {'count', 'max_mb', 'median_mb'}}`` of the processes' peak RSS."""
+    """``{kind: {'count', 'max_mb', 'median_mb', 'max_pss_mb', 'max_private_mb'}}``.
+
+    Peak RSS of the processes of each kind, and their peak PSS and private memory (``None``
+    where ``/proc/<pid>/smaps_rollup`` was not read).
+    """
     import statistics
     kinds = {}
     for p in procs:
         if p.peak_rss_mb is not None:
-            kinds.setdefault(p.executable, []).append(p.peak_rss_mb)
-    return {k: {'count': len(v), 'max_mb': max(v), 'median_mb': statistics.median(v)}
-            for k, v in sorted(kinds.items())}
+            kinds.setdefault(p.executable, []).append(p)
+    out = {}
+    for kind, group in sorted(kinds.items()):
+        rss = [p.peak_rss_mb for p in group]
+        pss = [p.peak_pss_mb for p in group if p.peak_pss_mb is not None]
+        private = [p.peak_private_mb for p in group if p.peak_private_mb is not None]
+        out[kind] = {'count': len(rss), 'max_mb': max(rss), 'median_mb': statistics.median(rss),
+                     'max_pss_mb': max(pss, default=None),
+                     'max_private_mb': max(private, default=None)}
+    return out
 
 
 def format_table(outcome: RunOutcome) -> str:

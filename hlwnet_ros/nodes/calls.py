@@ -5,8 +5,8 @@ use (creating 51 per agent up front would add thousands of endpoints to discover
 realtime agent does so all the same, :mod:`.ue_realtime`, and waits with :meth:`ServiceCalls.
 all_ready`). A call
 then waits, without blocking the loop, until the server is matched, and gives up after a
-timeout; a call to a server that was matched before and has gone fails at once (a lost AP
-must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
+timeout; a call to a server that was matched before and has gone is given up within a
+second, and later calls to it fail at once (a lost AP must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
 drives the waits and timeouts.
 
 A call with no reply after ``retry_s`` is sent again (then after twice as long, and so on,
@@ -71,6 +71,8 @@ class ServiceCalls:
         self._waiting = []
         self._in_flight = []
         self._seen_ready = set()
+        self._gone = set()
+        """Servers matched once whose calls were orphaned (asked about again on each call)."""
         self._on_busy = on_busy
         self._was_busy = False
         self._looked_at = -SERVER_CHECK_S
@@ -110,14 +112,14 @@ class ServiceCalls:
                      time.monotonic() + self.timeout_s)
         if self._ready(call):
             self._send(call)
-        elif name in self._seen_ready and not call.client.service_is_ready():
+        elif name in self._seen_ready:  # it was there and has gone (just asked)
             self._give_up(call)
         else:
             self._waiting.append(call)
 
     def _ready(self, call) -> bool:
         if call.name in self._seen_ready:
-            return call.client.service_is_ready()
+            return self._still_there(call)
         if not call.client.service_is_ready():
             return False
         first = self._server_ready_at.setdefault(call.name, time.monotonic())
@@ -125,6 +127,23 @@ class ServiceCalls:
                 time.monotonic() - first < self.tap_grace_s:
             return False
         self._seen_ready.add(call.name)
+        return True
+
+    def _still_there(self, call) -> bool:
+        """Whether a server matched before is still there.
+
+        Not asked on each call: ``service_is_ready`` is a graph query, and asked on every
+        call it took 20 % of a composed 50-UE realtime graph's process (py-spy), 32 % when
+        asked at most every :data:`SERVER_CHECK_S` per service (a UE calls each one
+        rarely). A server that went away is noticed by :meth:`poll` (the call is orphaned,
+        within two :data:`SERVER_CHECK_S`); from then on each call to it asks again, and
+        fails at once while it is still gone.
+        """
+        if call.name not in self._gone:
+            return True
+        if not call.client.service_is_ready():
+            return False
+        self._gone.discard(call.name)
         return True
 
     def _send(self, call) -> None:
@@ -195,6 +214,8 @@ class ServiceCalls:
             orphaned = look and now - call.sent_at > SERVER_CHECK_S and \
                 not call.client.service_is_ready()
             if now > call.deadline or orphaned:
+                if orphaned:
+                    self._gone.add(call.name)
                 self._in_flight.remove(call)
                 call.client.remove_pending_request(call.future)
                 self._give_up(call)

@@ -26,11 +26,12 @@ at 0.05 s (wall timers, e.g. realtime pacing, wake the loop on time regardless).
 
 
 TICK_EVERY_S = 0.002
-"""Lockstep, several nodes in one process: the shortest time between two rounds of ``tick``.
+"""Several nodes in one process: the shortest time between two rounds of ``tick``, s.
 rclpy's executors run one callback per ``spin_once``; a tick of all 119 nodes of a composed
-100-UE graph after each one took most of the process's time (py-spy), and in lockstep the
-callbacks drive every step (ticks only check deadlines of seconds). Realtime ticks do the
-step's work (:mod:`.ue_realtime`), so there every spin is followed by one."""
+100-UE graph after each one took most of the process's time (py-spy). In lockstep the
+callbacks drive every step (ticks only check deadlines of seconds); realtime ticks start a
+UE's update (:mod:`.ue_realtime`), which this delays by at most 2 ms of a 10 ms step, while
+ticking after every callback took 45 % of a composed 50-UE realtime graph (py-spy)."""
 
 
 def _raise_interrupt(signum, frame):
@@ -48,14 +49,14 @@ def _exit_code(nodes):
 def spin_nodes(nodes, *, until_done=True) -> int:
     """Spin ``nodes`` (sharing one process) until they finish or the process is stopped."""
     import hlwnet_ros.middleware as mw
+    spin_once = mw.spin_once  # looked up once: each lookup reads the environment (py-spy: 3 %)
     first = nodes[0]
-    every = 0.0 if len(nodes) == 1 or any(
-        getattr(getattr(n, 'params', None), 'realtime', False) for n in nodes) else TICK_EVERY_S
+    every = 0.0 if len(nodes) == 1 else TICK_EVERY_S
     ticks = [t for t in (getattr(n, 'tick', None) for n in nodes) if t is not None]
     ticked = 0.0
     wait = SPIN_S
     while True:
-        mw.spin_once(first, timeout_sec=wait)
+        spin_once(first, timeout_sec=wait)
         now = time.monotonic()
         if now - ticked < every:  # no round yet, but no long wait before it either
             wait = every - (now - ticked)  # (room_sim closes a phase in its tick)
