@@ -3,11 +3,11 @@
 A lockstep UE agent talks to a few of the 17 APs only, so its clients are created on first
 use (creating 51 per agent up front would add thousands of endpoints to discovery; a
 realtime agent does so all the same, :mod:`.ue_realtime`, and waits with :meth:`ServiceCalls.
-all_ready`). A call
-then waits, without blocking the loop, until the server is matched, and gives up after a
-timeout; a call to a server that was matched before and has gone is given up within a
-second, and later calls to it fail at once (a lost AP must not stall every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``,
-drives the waits and timeouts.
+all_ready`). A call then waits, without blocking the loop, until the server is matched,
+and gives up after a timeout; a call to a server that was matched before and has gone is
+given up within a second, and later calls to it fail at once (a lost AP must not stall
+every later step). :meth:`ServiceCalls.poll`, run from the node's ``tick``, drives the
+waits and timeouts.
 
 A call with no reply after ``retry_s`` is sent again (then after twice as long, and so on,
 until its deadline): Fast DDS drops a reply when the server has not yet matched the
