@@ -153,3 +153,43 @@ def test_once_replies_came_a_lost_one_is_asked_again_after_a_few_reply_times(mw)
     t0 = time.monotonic()
     assert ask(2, 10.0)
     assert time.monotonic() - t0 < 4.0 and calls.resends == 1 and seen == [1, 2, 2]
+
+
+def test_a_server_that_went_away_is_given_up_then_refused_at_once(mw):
+    """Answered, then the server is destroyed: the next call is orphaned, later ones refused.
+
+    Calls to a server seen before do not ask the graph (a graph query per call was 20 % of a
+    composed graph's time); the orphan check of ``poll`` notices it within a second, and a
+    call after that fails in ``call`` itself while the server stays away.
+    """
+    import time
+    import pytest
+    if mw.NAME != 'rclpy':
+        pytest.skip("the Cyclone fallback's destroy_node keeps the node's services (their DDS "
+                    'entities live until the process ends; a killed AP process is covered by '
+                    'test_graph_kills.py)')
+    srv = mw.get_service_type(INTERVAL)
+    ue = mw.Node('ue_0', argv=[])
+    ap = mw.Node('ap_0', argv=[])
+    calls = ServiceCalls(ue, timeout_s=30.0)
+    _serve(ap, srv, '/ap_0/get_update_interval', 0.5)
+
+    def ask(ue_id, timeout_s):
+        answers = []
+        calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=ue_id), answers.append)
+        ue.wait_for(lambda: (calls.poll(), answers)[1], timeout_s)
+        return answers
+    assert [a.ue_id for a in ask(1, 10.0)] == [1]
+    client = calls._clients['/ap_0/get_update_interval']
+    asked, is_ready = [], client.service_is_ready
+    client.service_is_ready = lambda: asked.append(1) or is_ready()
+    assert [a.ue_id for a in ask(5, 10.0)] == [5] and asked == []  # no graph query
+    ap.destroy_node()  # the AP is gone (as a killed one)
+    assert ue.wait_for(lambda: not is_ready(), 10.0)
+    t0 = time.monotonic()
+    assert ask(2, 10.0) == [None]  # sent (not asked about), then orphaned: not the 30 s timeout
+    assert time.monotonic() - t0 < 5.0 and not calls.busy
+    refused = []
+    calls.call(srv, '/ap_0/get_update_interval', srv.Request(ue_id=3), refused.append)
+    assert refused == [None]  # at once, without a spin
+    assert calls.timeouts == 2 and asked  # asked about once its call was orphaned
