@@ -465,15 +465,19 @@ def rss_by_kind(procs) -> dict:
 
 def format_table(outcome: RunOutcome) -> str:
     """The node table and the run's metrics, for the terminal."""
-    lines = [f'{"node kind":<18} {"count":>5} {"exit codes":<16} {"peak RSS MB":>12}']
+    lines = [f'{"node kind":<18} {"count":>5} {"exit codes":<16} {"peak RSS MB":>12} '
+             f'{"private MB":>11}']
     by_kind = {}
     for p in outcome.processes:
         by_kind.setdefault(p.executable, []).append(p)
     for kind, procs in by_kind.items():
         codes = sorted({str(p.returncode) for p in procs})
         rss = [p.peak_rss_mb for p in procs if p.peak_rss_mb is not None]
+        # private: what one more such node costs (RSS counts the libraries all of them share)
+        private = [p.peak_private_mb for p in procs if p.peak_private_mb is not None]
         lines.append(f'{kind:<18} {len(procs):>5} {",".join(codes):<16} '
-                     f'{max(rss) if rss else float("nan"):>12.1f}')
+                     f'{max(rss) if rss else float("nan"):>12.1f} '
+                     f'{max(private) if private else float("nan"):>11.1f}')
     s = outcome.summary
     if s is not None and s.get('throughput_mbps') is None:  # incomplete: no metrics
         lines += ['', f"no metrics: {'; '.join(s.get('graph', {}).get('missing', []))}"]
