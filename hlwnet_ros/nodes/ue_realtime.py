@@ -25,21 +25,20 @@ Before the run, the agent creates the service clients of every AP (admission, re
 and, under MS-ATCNN, the update interval) and subscribes to its channel state only once
 they are all matched: room_sim waits for that subscription, so no handover of the run
 waits for a discovery, and no endpoint announcement interrupts the run.
+
+The state machine (``t0``, the snapshots kept, when to update, when to wake) is the pure
+core :class:`~hlwnet_ros.network.ue_realtime_step.RealtimeUeStep`; this mixin feeds it
+the messages and the clock, and applies what it decides.
 """
 
 import time
 
 from hlwnet_ros.errors import ConfigError
+from hlwnet_ros.network.ue_realtime_step import (  # noqa: F401 (re-exported constants)
+    GO, HEARTBEAT_S, KEEP, KEEP_SNAPSHOTS, LISTEN, QUIET, WAKE_EARLY_STEPS, RealtimeUeStep)
 from hlwnet_ros.network.ue_step import UeInputs
 from hlwnet_ros.nodes import topics
 from hlwnet_ros.nodes.conversions import raw_step
-
-HEARTBEAT_S = 0.2
-"""Wall seconds between two ``StepDone`` heartbeats of a realtime agent."""
-KEEP_SNAPSHOTS = 4
-"""Raw snapshots kept (the newest steps): an agent decides on its channel state's step."""
-WAKE_EARLY_STEPS = 1.0
-"""How many steps before its due step an agent starts listening to its channel state."""
 
 
 class RealtimeAgentMixin:
@@ -48,19 +47,10 @@ class RealtimeAgentMixin:
     def init_realtime(self) -> None:
         """Realtime state, and the clients of every AP (created now, matched before step 0)."""
         self.realtime = self.params.realtime
-        self.steps_skipped = 0
-        self._rt_latest = None
-        self._rt_t0 = float('inf')
-        self._rt_done = -1
-        self._rt_beat_at = 0.0
-        self._rt_busy = False
-        self._rt_snapshots = {}
-        self._rt_assigned = -1
-        self._rt_waiting_assignment = None
+        self.rt = RealtimeUeStep(self.params.n_steps, self.params.step_s / self.params.rtf,
+                                 controlled=self.controlled, needs_network=self.needs_network)
+        """The realtime state machine (the pure core)."""
         self._rt_timer = None
-        self._rt_timer_due = None
-        self._rt_listen_for = None
-        self._rt_period_s = self.params.step_s / self.params.rtf
         self._rt_clients_since = time.monotonic()
         if not self.realtime:
             return
@@ -75,19 +65,18 @@ class RealtimeAgentMixin:
                 self.calls.client(self.srv_type(topics.INTERVAL_TYPE),
                                   topics.interval_service(a))
 
+    @property
+    def steps_skipped(self) -> int:
+        """Over all updates, the steps from the due step to the step decided at."""
+        return self.rt.steps_skipped
+
     def rt_current_step(self) -> int:
         """The step the simulator is in now, from the clock (for stamps and heartbeats).
 
         Estimated from ``t0`` rather than by taking the pending channel states: decoding
         them would put a fraction of a millisecond into the handover legs being timed.
         """
-        if self._rt_latest is None:
-            return 0
-        latest = int(self._rt_latest.step)
-        if self._rt_t0 == float('inf'):
-            return latest
-        now_step = int((time.monotonic() - self._rt_t0) // self._rt_period_s)
-        return max(latest, min(now_step, self.params.n_steps - 1))
+        return self.rt.current_step(time.monotonic())
 
     def _rt_subscribe_when_ready(self) -> None:
         """Subscribe to the channel state once every client is matched (see the docstring)."""
@@ -102,40 +91,23 @@ class RealtimeAgentMixin:
     # --- inputs ---------------------------------------------------------------------------
     def rt_on_channel_state(self, msg) -> None:
         """Keep the newest channel state (worked on in ``tick``, once the queue is drained)."""
-        if msg.ue_id != self.ue or msg.step <= self._rt_done:
-            return
-        now = time.monotonic()
-        # the simulator begins step s >= 1 at t0 + s P; a state arrives (or is taken) after
-        # that, so the earliest offset seen is the best estimate of t0 (step 0 is published
-        # before the clock starts, at the initial association)
-        if msg.step >= 1:
-            self._rt_t0 = min(self._rt_t0, now - int(msg.step) * self._rt_period_s)
-        if self._rt_latest is None or msg.step > self._rt_latest.step:
-            self._rt_latest = msg
+        if msg.ue_id == self.ue:
+            self.rt.take_channel(msg.step, msg, time.monotonic())
 
     def rt_on_snapshot(self, data) -> None:
         """Keep the newest raw snapshots (decoded only when a decision needs one)."""
-        step = raw_step(data)
-        if step <= self._rt_done:
-            return
-        self._rt_snapshots.setdefault(step, []).append(data)
-        for old in sorted(self._rt_snapshots)[:-KEEP_SNAPSHOTS]:
-            del self._rt_snapshots[old]
+        self.rt.take_snapshot(raw_step(data), data)
 
     def rt_on_assignment(self, msg) -> None:
         """Apply a newer controller assignment at once (feedback, then the handover)."""
-        if msg.step <= self._rt_assigned:
+        if not self.rt.newer_assignment(msg.step):
             return
         if self.channel_sub is not None:
             self.deliver_pending(self.channel_sub)
-        channel = self._rt_latest
-        if channel is None:  # nothing known of the UE yet: apply with the first state
-            self._rt_waiting_assignment = msg
+        if not self.rt.apply_assignment(msg):  # nothing known of the UE yet: it waits
             return
-        self._rt_waiting_assignment = None
-        self._rt_assigned = int(msg.step)
         host = int(msg.hosts[self.ue])
-        self._publish_feedback(int(msg.step), channel, host, self.params.interval_s,
+        self._publish_feedback(int(msg.step), self.rt.latest, host, self.params.interval_s,
                                float(msg.decision_runtime_s), int(msg.step))
         self._rt_queue([host])
         self.rt_signal()
@@ -146,10 +118,11 @@ class RealtimeAgentMixin:
         if self.channel_sub is None:
             self._rt_subscribe_when_ready()
             return
-        if time.monotonic() - self._rt_beat_at >= HEARTBEAT_S:
+        if self.rt.beat_due(time.monotonic()):
             self._rt_heartbeat(self.rt_current_step())
-        if self._rt_waiting_assignment is not None and self._rt_latest is not None:
-            self.rt_on_assignment(self._rt_waiting_assignment)
+        waiting = self.rt.pending_assignment()
+        if waiting is not None:
+            self.rt_on_assignment(waiting)
         self.rt_try()
         self._rt_plan_wake()
 
@@ -159,28 +132,24 @@ class RealtimeAgentMixin:
         Run from ``tick``, after the loop delivered everything that had arrived: a callback
         per queued message would work through every stale step instead of skipping them.
         """
-        channel = self._rt_latest
-        if self._rt_busy or channel is None or channel.step <= self._rt_done:
+        attempt = self.rt.attempt(self.next_due, attached=self.host >= 0)
+        if attempt.action != GO:
             return
-        n = int(channel.step)
-        due = not self.controlled and n >= self.next_due
-        if not due and self.host >= 0:
-            return  # nothing to do at this step (a controller-run UE acts on assignments)
-        self.core.inputs = UeInputs(channel=channel)
+        n = attempt.step
+        self.core.inputs = UeInputs(channel=self.rt.latest)
         if self.needs_network:
             self.deliver_pending(self._snapshot_sub)  # it does not wake the loop by itself
-        if due and self.needs_network:
-            self.core.inputs.snapshots = list(self._rt_snapshots.get(n, []))
+        if attempt.needs_state:
+            self.core.inputs.snapshots = self.rt.snapshots_of(n)
             if self._state(n) is None:
                 self.set_subscription_waking(self._snapshot_sub, True)
                 return  # its snapshot is still on the way (or a newer step comes first)
             self.set_subscription_waking(self._snapshot_sub, False)
         if not self._ready:
             self._wait_until_heard()
-        self._rt_busy = True
+        self.rt.start(attempt, self.next_due)
         self._started = time.perf_counter()
-        if due:
-            self.steps_skipped += n - self.next_due
+        if attempt.due:
             self._decide(n)  # ends in rt_land (possibly after the MSNN call)
         else:
             self.rt_land(n)
@@ -199,80 +168,60 @@ class RealtimeAgentMixin:
         if self.signalling.busy:
             self.decisions.keep_newest()
             return
-        if self._rt_latest is None:
+        channel = self.rt.latest
+        if channel is None:
             return
         target = self.decisions.next_target(self.host)
         if target is None:
             return
-        channel = self._rt_latest
         self._handover(int(channel.step), target, channel, self.rt_signal)
 
     def _rt_finish(self, n: int, decided: bool) -> None:
-        self._rt_done = n
         if decided:
             self._rt_heartbeat(n, time.perf_counter() - self._started)
-        for old in [s for s in self._rt_snapshots if s <= n]:
-            del self._rt_snapshots[old]
+        self.rt.finish(n)
         self.core.inputs = UeInputs()
-        self._rt_busy = False
         self._rt_plan_wake()
 
     def _rt_heartbeat(self, n: int, compute_s: float = 0.0) -> None:
         """``StepDone`` of step ``n``: ``compute_s`` of an update, 0 for a plain beat."""
-        self._rt_beat_at = time.monotonic()
+        self.rt.beat(time.monotonic())
         self.done_pub.publish(self._done_type(
             stamp=self.stamp_of(n), step=n, role=self._done_type.ROLE_UE,
-            entity_id=self.ue, compute_s=compute_s, steps_skipped=self.steps_skipped,
+            entity_id=self.ue, compute_s=compute_s, steps_skipped=self.rt.steps_skipped,
             feedback_sent=self.feedback_sent))
 
     # --- sleeping between updates ---------------------------------------------------------
     def _rt_plan_wake(self) -> None:
         """Listen to the channel state only when a state is needed, else sleep on a timer.
 
-        Needed: before the first state of a step >= 1 (the initial association, and
-        ``t0`` unknown), and from :data:`WAKE_EARLY_STEPS` before the due step on. A
-        controller-run agent never needs one to wake it (its assignments do). Run after
-        every pass of the loop (a composed graph ticks every node each pass): a timer or a
-        listen set for the current due step stays as it is.
+        Run after every pass of the loop (a composed graph ticks every node each pass); the
+        core decides (:meth:`~hlwnet_ros.network.ue_realtime_step.RealtimeUeStep.plan_wake`).
         """
-        if self.channel_sub is None or self._rt_busy:
+        if self.channel_sub is None:
             return
-        if self._rt_latest is None or self.host < 0 or self._rt_t0 == float('inf'):
-            self.set_subscription_waking(self.channel_sub, True)
-            return
-        if self.controlled:
-            self.set_subscription_waking(self.channel_sub, False)
-            return
-        if self._rt_listen_for == self.next_due or (
-                self._rt_timer is not None and self._rt_timer_due == self.next_due):
-            return
-        wake_at = self._rt_t0 + (self.next_due - WAKE_EARLY_STEPS) * self._rt_period_s
-        self._rt_sleep_or_listen(wake_at - time.monotonic())
-
-    def _rt_sleep_or_listen(self, wake_in: float) -> None:
-        self._rt_cancel_timer()
-        if wake_in <= 0:
-            self._rt_listen_for = self.next_due
-            self.set_subscription_waking(self.channel_sub, True)
-            return
-        self._rt_listen_for = None
-        self.set_subscription_waking(self.channel_sub, False)
-        self._rt_timer = self.one_shot_timer(wake_in, self._rt_wake)
-        self._rt_timer_due = self.next_due
+        self._rt_apply(self.rt.plan_wake(time.monotonic(), self.next_due,
+                                         attached=self.host >= 0))
 
     def _rt_wake(self) -> None:
-        """The due step should be near: take what arrived; listen, or sleep again.
-
-        When the simulator runs behind the clock the due step is still some steps away:
-        the agent sleeps for those steps instead of listening through them (listening
-        would add to the load that keeps the simulator behind).
-        """
+        """The due step should be near: take what arrived; listen, or sleep again."""
         self._rt_timer = None  # it fired (and is gone)
         self.deliver_pending(self.channel_sub)
-        if self._rt_busy or self._rt_latest is None:
+        self._rt_apply(self.rt.woke(self.next_due))
+
+    def _rt_apply(self, wake) -> None:
+        """Apply a wake plan: the channel state's waking, the wake-up timer."""
+        if wake.action == KEEP:
             return
-        steps_left = self.next_due - int(self._rt_latest.step) - WAKE_EARLY_STEPS
-        self._rt_sleep_or_listen((steps_left - 0.5) * self._rt_period_s)
+        if wake.action == QUIET:
+            self.set_subscription_waking(self.channel_sub, False)
+            return
+        self._rt_cancel_timer()
+        if wake.action == LISTEN:
+            self.set_subscription_waking(self.channel_sub, True)
+            return
+        self.set_subscription_waking(self.channel_sub, False)
+        self._rt_timer = self.one_shot_timer(wake.seconds, self._rt_wake)
 
     def _rt_cancel_timer(self) -> None:
         if self._rt_timer is not None:
