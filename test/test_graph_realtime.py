@@ -70,7 +70,10 @@ def test_composed_realtime_run_with_a_backhaul_delay(domain, tmp_path):
     assert outcome.exit_code == 0, outcome.message
     summary = json.loads((out / 'summary.json').read_text())
     assert_realtime_summary(summary, 200)
-    assert summary['graph']['run_s'] >= 2.0 * 0.95  # paced by the wall clock, not faster
+    # paced by the wall clock, not faster: the simulator's own first-to-last-step wall time
+    # (the orchestrator's run_s starts when its probe has seen the graph, which on a loaded
+    # host can be after the composed simulator began)
+    assert summary['graph']['room_sim']['lockstep_wall_s'] >= 2.0 * 0.95
     assert summary['handovers']['total'] > 0 and summary['signalling_attempts'] > 0
     wall = summary['signalling_latency_ms']
     # the AP commits 20 ms of wall clock after the request; the UE acts on it then
@@ -100,6 +103,28 @@ def test_separate_processes_in_realtime(domain, tmp_path):
     assert open_with_rosbags(out) == summary['messages']
     params = (out / 'params.yaml').read_text()
     assert 'mode: realtime' in params and 'use_sim_time: false' in params
+
+
+def test_a_controller_run_graph_in_realtime_hands_over(domain, tmp_path):
+    """GT every 0.1 s, 4 UEs, composed: each assignment is echoed and its handovers signalled.
+
+    A realtime agent applies an assignment as it arrives (ue_realtime.rt_on_assignment); a
+    name left behind by a refactor once made that raise after the echo, so the handovers
+    never went out while the feedback did.
+    """
+    cfg = RunConfig(policy='gt', interval_s=0.1, ues=4, speed_mps=5.0, duration_s=2.0,
+                    seed=3)
+    out = tmp_path / 'run'
+    outcome = run_graph(cfg, RunOptions(out_dir=str(out), compose=True, mode='realtime'),
+                        log=lambda t: None)
+    assert outcome.exit_code == 0, outcome.message
+    summary = outcome.summary
+    assert_realtime_summary(summary, 200)
+    assert summary['graph']['live']['feedback_messages'] >= 0.5 * 4 * 20  # 20 assignments
+    assert summary['signalling_attempts'] > 0 and summary['handovers']['total'] > 0
+    errors = [line for log in (out / 'logs').glob('*.log')
+              for line in log.read_text().splitlines() if 'Traceback' in line]
+    assert errors == []
 
 
 def test_a_silent_node_in_realtime_is_lost_and_the_run_degraded(domain, tmp_path):

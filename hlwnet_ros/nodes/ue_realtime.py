@@ -109,7 +109,7 @@ class RealtimeAgentMixin:
         host = int(msg.hosts[self.ue])
         self._publish_feedback(int(msg.step), self.rt.latest, host, self.params.interval_s,
                                float(msg.decision_runtime_s), int(msg.step))
-        self._rt_queue([host])
+        self.decisions.queue([host], self.signalling.busy)
         self.rt_signal()
 
     # --- the step -------------------------------------------------------------------------
