@@ -43,6 +43,12 @@ def assert_realtime_summary(summary, n_steps, rtf=1.0):
         room['scheduling'].startswith('normal (')
 
 
+def log_errors(out):
+    """Lines of the run's node logs that tell of an exception or a FATAL log entry."""
+    return [line for log in sorted((out / 'logs').glob('*.log'))
+            for line in log.read_text().splitlines() if 'Traceback' in line or 'FATAL' in line]
+
+
 def fifo_allowed() -> bool:
     """Whether a thread of this process may be put under SCHED_FIFO (tried on a helper)."""
     result = []
@@ -103,6 +109,10 @@ def test_separate_processes_in_realtime(domain, tmp_path):
     assert open_with_rosbags(out) == summary['messages']
     params = (out / 'params.yaml').read_text()
     assert 'mode: realtime' in params and 'use_sim_time: false' in params
+    # stopped with SIGINT, nothing raised on the way out: it once became a KeyboardInterrupt
+    # inside a timer callback, which rclpy's EventsExecutor logged as FATAL in each node's log
+    assert log_errors(out) == []
+    assert all(n['exit_code'] == 0 for n in summary['graph']['nodes'].values())
 
 
 def test_a_controller_run_graph_in_realtime_hands_over(domain, tmp_path):
@@ -122,9 +132,8 @@ def test_a_controller_run_graph_in_realtime_hands_over(domain, tmp_path):
     assert_realtime_summary(summary, 200)
     assert summary['graph']['live']['feedback_messages'] >= 0.5 * 4 * 20  # 20 assignments
     assert summary['signalling_attempts'] > 0 and summary['handovers']['total'] > 0
-    errors = [line for log in (out / 'logs').glob('*.log')
-              for line in log.read_text().splitlines() if 'Traceback' in line]
-    assert errors == []
+    assert log_errors(out) == []
+    assert all(n['exit_code'] == 0 for n in summary['graph']['nodes'].values())
 
 
 def test_a_silent_node_in_realtime_is_lost_and_the_run_degraded(domain, tmp_path):

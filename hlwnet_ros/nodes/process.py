@@ -38,6 +38,23 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+_stop_requested = []
+"""Non-empty once SIGINT asked this process to stop (:func:`_request_stop`)."""
+
+
+def _request_stop(signum, frame):
+    """SIGINT: stop once the running callback returns; a second SIGINT interrupts at once.
+
+    Raised from the handler, the ``KeyboardInterrupt`` lands inside whichever callback runs
+    when the wait returns, and rclpy's EventsExecutor (C++) logged it as ``[FATAL] Exception
+    in 'timers' callback`` in every node's log at the end of each run. SIGTERM (the
+    orchestrator's second step) still raises.
+    """
+    if _stop_requested:
+        raise KeyboardInterrupt
+    _stop_requested.append(signum)
+
+
 def _exit_code(nodes):
     """The process exit code once every finishing node is done, else ``None``."""
     finishing = [n for n in nodes if getattr(n, 'finishes', False)]
@@ -55,7 +72,7 @@ def spin_nodes(nodes, *, until_done=True) -> int:
     ticks = [t for t in (getattr(n, 'tick', None) for n in nodes) if t is not None]
     ticked = 0.0
     wait = SPIN_S
-    while True:
+    while not _stop_requested:
         spin_once(first, timeout_sec=wait)
         now = time.monotonic()
         if now - ticked < every:  # no round yet, but no long wait before it either
@@ -67,6 +84,7 @@ def spin_nodes(nodes, *, until_done=True) -> int:
         code = _exit_code(nodes) if until_done else None
         if code is not None:
             return code
+    return EXIT_OK
 
 
 def run_nodes(factory, *, name='node') -> int:
@@ -77,6 +95,8 @@ def run_nodes(factory, *, name='node') -> int:
     """
     import hlwnet_ros.middleware as mw
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    previous_int = signal.signal(signal.SIGINT, _request_stop)
+    _stop_requested.clear()
     try:
         nodes = factory()
         nodes = list(nodes) if isinstance(nodes, (list, tuple)) else [nodes]
@@ -95,6 +115,7 @@ def run_nodes(factory, *, name='node') -> int:
         return EXIT_FAILED
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
         mw.shutdown()
 
 
