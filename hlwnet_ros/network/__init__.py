@@ -2,6 +2,10 @@
 
 ``allocation`` turns an association into TDMA time shares and per-UE throughput;
 ``handover`` classifies association changes as horizontal or vertical handovers.
+
+The rest are the graph nodes' pure per-step cores (no middleware, time as an argument):
+``ap_membership`` (an AP), ``decision_queue`` and ``ue_step`` (a lockstep UE agent),
+``ue_realtime_step`` (a realtime one), ``lockstep_step`` and ``realtime_step`` (room_sim).
 """
 
 from hlwnet_ros.network.allocation import (
