@@ -85,8 +85,10 @@ def test_a_second_graph_on_a_busy_domain_is_refused(domain, tmp_path, capsys):
     """`hlwnet run` onto a live graph's domain exits 2 naming it; the first is unharmed."""
     from hlwnet_ros.cli.main import main
     first_out, second_out = tmp_path / 'first', tmp_path / 'second'
-    cfg = _cfg(duration_s=3.0)
-    args = ['--policy', 'sss-ttt', '--ues', '3', '--speed', '3', '--duration', '3',
+    # 15 s: the first graph must still run while the second looks (at 3 s its 300 steps took
+    # about a second on rclpy, and the second graph's check came after it had ended)
+    cfg = _cfg(duration_s=15.0)
+    args = ['--policy', 'sss-ttt', '--ues', '3', '--speed', '3', '--duration', '15',
             '--seed', '5', '--set', 'lifi_grid=1', '--no-markers', '--step-timeout', '10']
     first = _hlwnet('run', *args, '--out', str(first_out), env=dict(os.environ))
     try:

@@ -52,7 +52,10 @@ def test_a_replay_onto_a_live_graph_is_restamped_and_changes_nothing(domain, tmp
         probe.create_subscription(mw.get_message_type(T.TYPES[T.THROUGHPUT]), T.THROUGHPUT,
                                   on_step, T.RECORDER_QOS)
 
-    cfg = _cfg(10.0)  # the replay (its readers matched, 0.03 s of samples) ends well before
+    # long enough for the replay (a new interpreter, discovery, --delay 1, 0.03 s of samples)
+    # to end well before: at 10 s the live graph ran its 1000 steps in 2.5 s (Cyclone, 393
+    # steps/s) and 4.4 s (rclpy), and a replay that came after the last step reached nothing
+    cfg = _cfg(30.0)
     outcome = run_graph(cfg, RunOptions(out_dir=str(live), markers=False, step_timeout_s=10.0,
                                         allow_writers=('hlwnet_replay',),
                                         on_discovered=replay_when_past),
