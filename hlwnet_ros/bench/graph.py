@@ -154,6 +154,7 @@ def _common(name, cfg, outcome, msnn) -> dict:
     sim = graph.get('room_sim') or {}
     step_us = sim.get('step_wall_us') or {}
     latency = (outcome.summary or {}).get('signalling_latency_ms', {}).get('end_to_end', {})
+    memory = graph.get('rss_mb_by_kind', {})
     return {
         'name': name, 'ues': cfg.ues,
         'median_us': step_us.get('median') or float('nan'),
@@ -163,11 +164,9 @@ def _common(name, cfg, outcome, msnn) -> dict:
         'processes': graph.get('processes'), 'steps': cfg.n_steps, 'msnn': msnn,
         'discovery_s': graph.get('discovery_s'), 'run_wall_s': graph.get('lockstep_wall_s'),
         'steps_per_s': graph.get('steps_per_s'),
-        'rss_mb': {kind: v['max_mb'] for kind, v in graph.get('rss_mb_by_kind', {}).items()},
-        'pss_mb': {kind: v.get('max_pss_mb')
-                   for kind, v in graph.get('rss_mb_by_kind', {}).items()},
-        'private_mb': {kind: v.get('max_private_mb')
-                       for kind, v in graph.get('rss_mb_by_kind', {}).items()},
+        'rss_mb': {kind: v['max_mb'] for kind, v in memory.items()},
+        'pss_mb': {kind: v.get('max_pss_mb') for kind, v in memory.items()},
+        'private_mb': {kind: v.get('max_private_mb') for kind, v in memory.items()},
         'startup_cpu_s': graph.get('startup_cpu_s'), 'run_cpu_s': graph.get('run_cpu_s'),
         'run_cpu_s_by_kind': graph.get('run_cpu_s_by_kind'),
         'handover_e2e_p50_ms': latency.get('p50'), 'handover_e2e_p99_ms': latency.get('p99'),
