@@ -9,8 +9,11 @@ graph with 6 UEs and the 20-UE graph are compared with the engine in
 import signal
 import sys
 
+import pytest
+
 from hlwnet_ros.engine.run_config import RunConfig
 from hlwnet_ros.graph.equality import differences, engine_summary
+from hlwnet_ros.graph import orchestrator
 from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, EXIT_FAILED, RunOptions, run_graph
 from hlwnet_ros.scenario import load_scenario
 
@@ -56,6 +59,26 @@ def test_the_orchestrator_names_a_node_that_never_comes_up(domain, tmp_path):
     assert 'not discovered within 8 s' in outcome.message and 'node /ue_0' in outcome.message
     assert 'node /ap_0' not in outcome.message
     assert all(not p.alive for p in outcome.processes)
+
+
+@pytest.mark.parametrize('compose', [True, False], ids=['composed', 'processes'])
+def test_a_graph_that_ends_before_the_probe_sees_it_is_a_run(domain, tmp_path, monkeypatch,
+                                                             compose):
+    """The nodes step once they see each other, not once the orchestrator does.
+
+    A short composed run once ended before the orchestrator's cross-process discovery
+    (CI, rclpy): a probe that never sees one expected entity stands in for that race.
+    """
+    def one_more_node(shape):
+        expect = real_expectations(shape)
+        return dict(expect, nodes=list(expect['nodes']) + ['/never_seen'])
+    real_expectations = orchestrator.expectations
+    monkeypatch.setattr(orchestrator, 'expectations', one_more_node)
+    outcome = run_graph(_small(), RunOptions(out_dir=str(tmp_path), compose=compose,
+                                             discovery_timeout_s=120.0),
+                        log=lambda t: None)
+    assert outcome.exit_code == 0, outcome.message
+    assert outcome.summary['graph']['complete']
 
 
 def test_a_node_with_a_bad_parameter_exits_with_a_clear_message(domain, tmp_path):

@@ -201,8 +201,12 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         timings['discovery_s'] = time.monotonic() - started
         if problem:
             return _fail(procs, problem)
-        log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
-            f'{cfg.n_steps} {opts.mode} steps')
+        if any(p.returncode == 0 for p in procs if p.name in _finishers(opts)):
+            log(f'the graph ran to its end within {timings["discovery_s"]:.1f} s, before '
+                f'this process had discovered all of it')
+        else:
+            log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
+                f'{cfg.n_steps} {opts.mode} steps')
         if opts.on_discovered is not None:
             opts.on_discovered(probe)
         run_start = time.monotonic()
@@ -266,12 +270,27 @@ def _early_exits(procs, finishers=()) -> list:
     return [p for p in procs if p.returncode is not None and p.name not in finishers]
 
 
+def _finishers(opts) -> set:
+    """The processes whose exit ends a run: the simulator (or the composed graph), the recorder."""
+    return {'hlwnet_compose', topics.RECORDER_NODE} if opts.compose else \
+        {topics.SIM_NODE, topics.RECORDER_NODE}
+
+
 def _wait_for_graph(probe, shape, procs, opts) -> Optional[str]:
-    """``None`` once the graph is complete; else why it never was."""
+    """``None`` once the graph is complete; else why it never was.
+
+    The nodes start stepping when they see each other, not when this probe sees them: a
+    short composed run (in-process discovery is instant) can end before the probe's
+    cross-process discovery does. A finisher that exited 0 ran the whole graph, so that
+    counts as discovered; whether the run was complete is the recorder's summary's to say.
+    """
     import hlwnet_ros.middleware as mw
     expect = expectations(shape)
     deadline = time.monotonic() + opts.discovery_timeout_s
+    finishers = _finishers(opts)
     while True:
+        if any(p.returncode == 0 for p in procs if p.name in finishers):
+            return None
         gone = _early_exits(procs)
         if gone:
             return '; '.join(f'node {p.name} exited with code {p.returncode} before the graph '
@@ -302,8 +321,7 @@ def _cpu(procs) -> float:
 def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     """Wait for the simulator and the recorder to finish; ``None`` or the reason they did not."""
     import hlwnet_ros.middleware as mw
-    finishers = {'hlwnet_compose', topics.RECORDER_NODE} if opts.compose else \
-        {topics.SIM_NODE, topics.RECORDER_NODE}
+    finishers = _finishers(opts)
     limit = opts.run_timeout_s or 120.0 + 0.5 * cfg.n_steps
     deadline = time.monotonic() + limit
     last_rss = 0.0
