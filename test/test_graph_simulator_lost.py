@@ -11,7 +11,8 @@ import time
 
 from hlwnet_ros.bags.reader import BagReader
 from hlwnet_ros.engine.run_config import RunConfig
-from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, format_table, run_graph
+from hlwnet_ros.graph.orchestrator import EXIT_DEGRADED, RunOptions, run_graph
+from hlwnet_ros.graph.run_report import format_table
 from hlwnet_ros.graph.simulator_lost import METRIC_KEYS
 from hlwnet_ros.scenario import load_scenario
 

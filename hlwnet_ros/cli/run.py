@@ -206,7 +206,8 @@ def apply_domain(value, log=print) -> None:
 def run(args) -> int:
     """Handle ``hlwnet run``; returns the exit code."""
     import sys
-    from hlwnet_ros.graph.orchestrator import format_table, run_graph
+    from hlwnet_ros.graph.orchestrator import run_graph
+    from hlwnet_ros.graph.run_report import format_table
     opts = options_from(args)
     cfg = build_config(args)
     log = (lambda *a, **k: None) if args.quiet else (lambda text: print(text, flush=True))
