@@ -22,7 +22,11 @@ from hlwnet_ros.middleware.discovery_config import (DOMAIN_GAIN, PARTICIPANT_GAI
 DISCOVERY_OFFSET = 10
 """RTPS ``d1``: the metatraffic (discovery) unicast port offset; user data is ``+ 1``."""
 LOOK_S = 1.5
-"""Longest wait for a busy domain's node names (loopback discovery takes well under it)."""
+"""Longest wait for a busy domain's node names once some node of it was seen."""
+BLIND_LOOK_S = 10.0
+"""Longest wait while no node at all was seen: the ports say a participant is there, so
+discovery is only slow (a loaded host: once in a CI run, 1.5 s found none of a live
+graph's nodes on rclpy, and the run went on until the writer watch stopped it)."""
 SETTLE_S = 0.5
 """Once one is found, how long no new name may come before the list is complete."""
 AUTO_DOMAINS = range(0, 102)
@@ -63,21 +67,27 @@ def free_domain(candidates=AUTO_DOMAINS) -> int:
                       f'{candidates[-1]}] has DDS participants on this host')
 
 
-def graph_nodes_on(probe, wait_s: float = LOOK_S) -> list:
-    """Sorted names of the hlwnet graph nodes ``probe`` discovers within ``wait_s``."""
+def graph_nodes_on(probe, wait_s: float = LOOK_S, blind_wait_s: float = BLIND_LOOK_S) -> list:
+    """Sorted names of the hlwnet graph nodes ``probe`` discovers.
+
+    It looks for ``wait_s``, or up to ``blind_wait_s`` while it has seen no node at all, and
+    stops :data:`SETTLE_S` after the last new graph node.
+    """
     import hlwnet_ros.middleware as mw
-    deadline = time.monotonic() + wait_s
-    found, new_at = set(), None
+    started = time.monotonic()
+    found, new_at, seen_any = set(), None, False
     while True:
-        names = {(ns.rstrip('/') + '/' + name) for name, ns in
-                 probe.get_node_names_and_namespaces()
-                 if name.startswith(GRAPH_NODE_PREFIXES)}
-        names.discard('/' + probe.get_name())
+        everyone = {(ns.rstrip('/') + '/' + name) for name, ns in
+                    probe.get_node_names_and_namespaces()}
+        everyone.discard('/' + probe.get_name())
+        seen_any = seen_any or bool(everyone)
+        names = {n for n in everyone if n.rsplit('/', 1)[-1].startswith(GRAPH_NODE_PREFIXES)}
         if names - found:
             found |= names
             new_at = time.monotonic()
         now = time.monotonic()
-        if now > deadline or (new_at is not None and now - new_at > SETTLE_S):
+        if now - started > (wait_s if seen_any else max(wait_s, blind_wait_s)) or (
+                new_at is not None and now - new_at > SETTLE_S):
             return sorted(found)
         mw.spin_once(probe, timeout_sec=0.05)
 
