@@ -3,8 +3,9 @@
 An AP, the controller, the recorder, the visualizer (room_sim: test_graph_simulator_lost;
 a UE agent: test_graph_faults).
 What the user gets is checked: the killed node named, exit code 3, and a summary that
-says what happened. Two-AP room (``lifi_grid=1``), two UEs, one second of simulated time,
-one process per node over real DDS on loopback, on the default backend (the handling is
+says what happened. Two-AP room (``lifi_grid=1``), two UEs, three seconds of simulated
+time (at one second a fast backend could run all 100 steps before the probe that kills at
+step 10 had matched the throughput topic), one process per node over real DDS on loopback, on the default backend (the handling is
 the orchestrator's and room_sim's, the same on both).
 """
 
@@ -21,11 +22,13 @@ from graph_checks import kill_at_step
 
 SMALL = load_scenario('ji2024', ['lifi_grid=1'])
 STEP_TIMEOUT_S = 2.0
+DURATION_S = 3.0
 
 
 def _run(tmp_path, name, cfg=None, markers=False, at_step=10):
     state = {}
-    cfg = cfg or RunConfig(policy='sss-ttt', ues=2, duration_s=1.0, seed=4, scenario=SMALL)
+    cfg = cfg or RunConfig(policy='sss-ttt', ues=2, duration_s=DURATION_S, seed=4,
+                           scenario=SMALL)
     opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=STEP_TIMEOUT_S, markers=markers,
                       on_discovered=kill_at_step(state, name, at_step, signal.SIGKILL),
                       adjust_processes=lambda procs: state.update(procs=procs))
@@ -43,7 +46,7 @@ def test_a_killed_access_point_is_named_and_the_run_goes_on(domain, tmp_path):
     _, summary = _run(tmp_path, 'ap_1')
     graph = summary['graph']
     assert graph['nodes_lost'] == ['ap_1'] and list(graph['room_sim']['lost']) == ['ap_1']
-    assert graph['room_sim']['lost']['ap_1'] >= 10 and graph['steps_recorded'] == 100
+    assert graph['room_sim']['lost']['ap_1'] >= 10 and graph['steps_recorded'] == 300
     assert summary['throughput_mbps'] is not None  # the UEs served by the LiFi AP go on
 
 
@@ -53,6 +56,8 @@ def test_a_killed_controller_is_named_first(domain, tmp_path):
     Its agents wait half the step timeout for the next assignment, then keep their hosts
     and go on: only the controller is lost.
     """
+    # one second: after the kill every controlled step waits half the step timeout, and
+    # those waits, not the probe, are the slow part of this run
     cfg = RunConfig(policy='gt', interval_s=0.1, ues=2, duration_s=1.0, seed=4,
                     scenario=SMALL)
     _, summary = _run(tmp_path, topics.CONTROLLER_NODE, cfg)
