@@ -5,8 +5,9 @@ a UE agent: test_graph_faults).
 What the user gets is checked: the killed node named, exit code 3, and a summary that
 says what happened. Two-AP room (``lifi_grid=1``), two UEs, three seconds of simulated
 time (at one second a fast backend could run all 100 steps before the probe that kills at
-step 10 had matched the throughput topic), one process per node over real DDS on loopback, on the default backend (the handling is
-the orchestrator's and room_sim's, the same on both).
+step 10 had matched the throughput topic), one process per node over real DDS on
+loopback, on the default backend (the handling is the orchestrator's and room_sim's, the
+same on both).
 """
 
 import json
