@@ -27,7 +27,8 @@ SMALL = load_scenario('ji2024', ['lifi_grid=1'])
 def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     """ue_2 gets SIGKILL at step 10: exit 3, ue_2 named, zero throughput after, a valid bag."""
     state = {}
-    cfg = RunConfig(policy='sss-ttt', ues=6, duration_s=1.0, seed=4, scenario=SMALL)
+    # 3 s: at 1 s a fast backend could run all 100 steps before the probe matched
+    cfg = RunConfig(policy='sss-ttt', ues=6, duration_s=3.0, seed=4, scenario=SMALL)
     kill = kill_at_step(state, 'ue_2', 10, signal.SIGKILL)
 
     def on_discovered(probe):
@@ -43,7 +44,7 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     summary = json.loads((tmp_path / 'summary.json').read_text())
     graph = summary['graph']
     assert graph['nodes_lost'] == ['ue_2'] and set(graph['lost_nodes']) == {'ue_2'}
-    assert graph['room_sim']['lost']['ue_2'] >= 10 and graph['steps_recorded'] == 100
+    assert graph['room_sim']['lost']['ue_2'] >= 10 and graph['steps_recorded'] == cfg.n_steps
     assert 'ue_2' in outcome.message
     with BagReader(tmp_path) as bag:
         thr = [m.throughput_mbps for _, _, m in bag.messages([topics.THROUGHPUT])]
@@ -55,7 +56,8 @@ def test_a_killed_agent_is_reported_and_the_bag_stays_valid(domain, tmp_path):
     # zero from the step it was declared lost (a loaded host may deliver step 10's
     # throughput to the killing probe a few steps late, so that step is not fixed)
     lost_at = graph['room_sim']['lost']['ue_2']
-    assert lost_at < 90 and len(thr) == 100 and all(row[2] == 0.0 for row in thr[lost_at:])
+    assert lost_at < cfg.n_steps - 10 and len(thr) == cfg.n_steps
+    assert all(row[2] == 0.0 for row in thr[lost_at:])
     assert any(row[2] > 0.0 for row in thr[:10])
     assert open_with_rosbags(tmp_path) == summary['messages']
 

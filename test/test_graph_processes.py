@@ -99,9 +99,10 @@ def test_a_lost_agent_makes_a_degraded_run(domain, tmp_path):
     arm = kill_at_step(state, 'ue_1', 5, signal.SIGKILL, flag='killed')
     opts = RunOptions(out_dir=str(tmp_path), step_timeout_s=3.0, on_discovered=arm,
                       adjust_processes=lambda procs: state.update(procs=procs))
-    outcome = run_graph(_small(ues=2), opts, log=lambda t: None)
+    # 3 s: at 1 s a fast backend could run all 100 steps before the probe matched
+    outcome = run_graph(_small(ues=2, duration=3.0), opts, log=lambda t: None)
     assert state.get('killed')
     assert outcome.exit_code == EXIT_DEGRADED, outcome.message
     graph = outcome.summary['graph']
     assert graph['nodes_lost'] == ['ue_1'] and graph['room_sim']['lost']['ue_1'] >= 5
-    assert graph['steps_recorded'] == 100
+    assert graph['steps_recorded'] == 300
