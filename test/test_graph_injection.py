@@ -242,6 +242,55 @@ def test_an_impostor_under_a_graph_node_name_is_dropped_and_stops_the_run(domain
         assert '(writer): a sample of ue_0' in log and '(seq)' not in log, log[-2000:]
 
 
+EARLY_TWIN = '''
+import sys, time
+import hlwnet_ros.middleware as mw
+from hlwnet_ros.nodes import topics as T
+node = mw.Node('ue_0', argv=[])
+node.create_publisher(mw.get_message_type(T.TYPES[T.STEP_DONE]), T.STEP_DONE,
+                      T.QOS[T.STEP_DONE])
+deadline = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < deadline:
+    mw.spin_once(node, timeout_sec=0.1)
+'''
+
+
+def test_a_twin_gone_before_the_graph_is_up_still_stops_the_run(domain, tmp_path):
+    """A second ``ue_0`` that lives only while this graph comes up: rc 3 naming it.
+
+    What happened in CI with two graphs started at once: one was stopped by its watch
+    before the other was discovered, and the other, its agents' first calls lost to the
+    first graph, ran on with both UEs lost. The watch now runs from the start.
+    """
+    from hlwnet_ros.middleware import ros_env
+    twins = []
+
+    def start_twin_and_delay_ue1(procs):
+        # after the domain guard (it would refuse the run), before the nodes start
+        twins.append(subprocess.Popen(
+            [sys.executable, '-c', EARLY_TWIN, '6'], stderr=subprocess.PIPE, text=True,
+            env=dict(ros_env.process_environment(), HLWNET_MIDDLEWARE=backend_name())))
+        ue = next(p for p in procs if p.name == 'ue_1')
+        ue.command = ['sh', '-c', 'sleep 12; exec "$0" "$@"', *ue.command]
+    try:
+        outcome = run_graph(_cfg(duration_s=2.0),
+                            RunOptions(out_dir=str(tmp_path), step_timeout_s=10.0,
+                                       markers=False, adjust_processes=start_twin_and_delay_ue1),
+                            log=lambda text: None)
+        twin_err = twins[0].communicate(timeout=60)[1]
+    finally:
+        for twin in twins:
+            if twin.poll() is None:
+                twin.kill()
+                twin.wait()
+    assert twins[0].returncode == 0, twin_err[-2000:]
+    assert outcome.exit_code == EXIT_DEGRADED, outcome.message
+    assert 'another hlwnet graph on this domain' in outcome.message, outcome.message
+    assert 'ue_0 (participants ' in outcome.message, outcome.message
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['graph']['complete'] is False and summary['throughput_mbps'] is None
+
+
 def test_two_graphs_started_at_the_same_moment_do_not_corrupt_each_other(domain, tmp_path):
     """Both past the domain guard: each stops (rc 3) naming the nodes the other runs too.
 

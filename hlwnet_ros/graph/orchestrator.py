@@ -198,24 +198,35 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         for p in procs:
             p.start()
         log(f'started {len(procs)} process(es); waiting for the graph')
-        problem = _wait_for_graph(probe, graph_shape(cfg, opts.markers), procs, opts)
+        from hlwnet_ros.graph.writer_watch import WriterWatch
+        # watched from the start: another graph started at the same moment can be gone
+        # (stopped by its own watch) before this one is discovered, and its nodes under
+        # our names are seen only while they live
+        watch = WriterWatch(probe, cfg.ues, cfg.scenario.n_aps,
+                            tuple(opts.allow_writers) + (PROBE_NODE,))
+        problem = _wait_for_graph(probe, graph_shape(cfg, opts.markers), procs, opts, watch,
+                                  timings)
         timings['discovery_s'] = time.monotonic() - started
         if problem:
             return _fail(procs, problem)
-        if any(p.returncode == 0 for p in procs if p.name in _finishers(opts)):
+        if 'foreign_writers' in timings:
+            log('stopped while the graph came up: its node names are written from two '
+                'participants')
+        elif any(p.returncode == 0 for p in procs if p.name in _finishers(opts)):
             log(f'the graph ran to its end within {timings["discovery_s"]:.1f} s, before '
                 f'this process had discovered all of it')
         else:
             log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
                 f'{cfg.n_steps} {opts.mode} steps')
-        if opts.on_discovered is not None:
+        if opts.on_discovered is not None and 'foreign_writers' not in timings:
             opts.on_discovered(probe)
         run_start = time.monotonic()
         cpu_start = _cpu(procs)
         timings['startup_cpu_s'] = cpu_start
         for p in procs:
             p.cpu_at_start_s = getattr(p, 'cpu_used_s', 0.0)
-        problem = _wait_for_end(procs, opts, cfg, probe, timings)
+        problem = None if 'foreign_writers' in timings else \
+            _wait_for_end(procs, opts, cfg, probe, watch, timings)
         timings['run_s'] = time.monotonic() - run_start
         timings['run_cpu_s'] = timings.pop('cpu_at_end', _cpu(procs)) - cpu_start
     except BaseException:  # an interrupt, or a bug of a hook: no node outlives the run
@@ -277,7 +288,7 @@ def _finishers(opts) -> set:
         {topics.SIM_NODE, topics.RECORDER_NODE}
 
 
-def _wait_for_graph(probe, shape, procs, opts) -> Optional[str]:
+def _wait_for_graph(probe, shape, procs, opts, watch, timings) -> Optional[str]:
     """``None`` once the graph is complete; else why it never was.
 
     The nodes start stepping when they see each other, not when this probe sees them: a
@@ -291,6 +302,10 @@ def _wait_for_graph(probe, shape, procs, opts) -> Optional[str]:
     finishers = _finishers(opts)
     while True:
         if any(p.returncode == 0 for p in procs if p.name in finishers):
+            return None
+        foreign = watch.poll(doubled_only=True)
+        if foreign:  # another graph under our names: as in the run, stop, exit 3, no metrics
+            timings['foreign_writers'] = watch.describe(foreign)
             return None
         gone = _early_exits(procs)
         if gone:
@@ -319,7 +334,7 @@ def _cpu(procs) -> float:
     return total
 
 
-def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
+def _wait_for_end(procs, opts, cfg, probe, watch, timings) -> Optional[str]:
     """Wait for the simulator and the recorder to finish; ``None`` or the reason they did not."""
     import hlwnet_ros.middleware as mw
     finishers = _finishers(opts)
@@ -328,9 +343,6 @@ def _wait_for_end(procs, opts, cfg, probe, timings) -> Optional[str]:
     last_rss = 0.0
     sim = next((p for p in procs if p.name == topics.SIM_NODE), None)
     recorder = next((p for p in procs if p.name == topics.RECORDER_NODE), None)
-    from hlwnet_ros.graph.writer_watch import WriterWatch
-    watch = WriterWatch(probe, cfg.ues, cfg.scenario.n_aps,
-                        tuple(opts.allow_writers) + (PROBE_NODE,))
     while any(p.alive for p in procs if p.name in finishers):
         if sim is not None and sim.returncode not in (None, 0):
             timings['sim_lost'] = sim.returncode  # nothing steps on: stop at once

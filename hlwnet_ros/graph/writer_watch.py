@@ -69,13 +69,18 @@ class WriterWatch:
         self.twice = {}
         """Own node name -> its GID prefixes, for a name written from two participants."""
 
-    def poll(self) -> list:
+    def poll(self, doubled_only: bool = False) -> list:
         """Foreign writers seen on this look and the one before (at most once a second).
 
         A graph node's name written from a second participant flags the writers of both:
         which is this run's cannot be told on rclpy (no participant GID of its own nodes),
         and either way the run's input is no longer its own (another graph started on the
         domain at the same moment, both past the domain guard; or an impostor).
+
+        Args:
+            doubled_only: return only those (while the graph is discovered: a slow
+                discovery leaves writers nameless for long, and a user's node may join
+                before ``--allow-writer`` matters).
         """
         now = time.monotonic()
         if now < self._next:
@@ -98,7 +103,8 @@ class WriterWatch:
                 found.update((key, None) for key in writers)
         self._seen = {key: self._seen.get(key, now) for key in found}
         return [key for key, since in self._seen.items() if since < now and (
-            key[1] != UNKNOWN_NODE or now - since >= NAMELESS_GRACE_S)]
+            key[1] != UNKNOWN_NODE or now - since >= NAMELESS_GRACE_S) and (
+            not doubled_only or key[1] in self.twice)]
 
     def describe(self, foreign) -> str:
         """One line naming every foreign writer."""
