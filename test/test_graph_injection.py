@@ -259,8 +259,8 @@ def test_a_twin_gone_before_the_graph_is_up_still_stops_the_run(domain, tmp_path
     """A second ``ue_0`` that lives only while this graph comes up: rc 3 naming it.
 
     What happened in CI with two graphs started at once: one was stopped by its watch
-    before the other was discovered, and the other, its agents' first calls lost to the
-    first graph, ran on with both UEs lost. The watch now runs from the start.
+    before the other was discovered, and the other ran on with both agents lost at step 0,
+    saying nothing of the first graph. The watch now runs from the start.
     """
     from hlwnet_ros.middleware import ros_env
     twins = []
