@@ -209,24 +209,24 @@ def run_graph(cfg, opts: RunOptions, log=print) -> RunOutcome:
         timings['discovery_s'] = time.monotonic() - started
         if problem:
             return _fail(procs, problem)
-        if 'foreign_writers' in timings:
+        doubled = 'foreign_writers' in timings  # another graph: no run, straight to the end
+        if doubled:
             log('stopped while the graph came up: its node names are written from two '
                 'participants')
-        elif any(p.returncode == 0 for p in procs if p.name in _finishers(opts)):
+        elif _finished(procs, opts):
             log(f'the graph ran to its end within {timings["discovery_s"]:.1f} s, before '
                 f'this process had discovered all of it')
         else:
             log(f'graph discovered in {timings["discovery_s"]:.1f} s; running '
                 f'{cfg.n_steps} {opts.mode} steps')
-        if opts.on_discovered is not None and 'foreign_writers' not in timings:
+        if opts.on_discovered is not None and not doubled:
             opts.on_discovered(probe)
         run_start = time.monotonic()
         cpu_start = _cpu(procs)
         timings['startup_cpu_s'] = cpu_start
         for p in procs:
             p.cpu_at_start_s = getattr(p, 'cpu_used_s', 0.0)
-        problem = None if 'foreign_writers' in timings else \
-            _wait_for_end(procs, opts, cfg, probe, watch, timings)
+        problem = None if doubled else _wait_for_end(procs, opts, cfg, probe, watch, timings)
         timings['run_s'] = time.monotonic() - run_start
         timings['run_cpu_s'] = timings.pop('cpu_at_end', _cpu(procs)) - cpu_start
     except BaseException:  # an interrupt, or a bug of a hook: no node outlives the run
@@ -288,6 +288,11 @@ def _finishers(opts) -> set:
         {topics.SIM_NODE, topics.RECORDER_NODE}
 
 
+def _finished(procs, opts) -> bool:
+    """Whether a finisher has exited 0: the graph ran to its end."""
+    return any(p.returncode == 0 for p in procs if p.name in _finishers(opts))
+
+
 def _wait_for_graph(probe, shape, procs, opts, watch, timings) -> Optional[str]:
     """``None`` once the graph is complete; else why it never was.
 
@@ -299,9 +304,8 @@ def _wait_for_graph(probe, shape, procs, opts, watch, timings) -> Optional[str]:
     import hlwnet_ros.middleware as mw
     expect = expectations(shape)
     deadline = time.monotonic() + opts.discovery_timeout_s
-    finishers = _finishers(opts)
     while True:
-        if any(p.returncode == 0 for p in procs if p.name in finishers):
+        if _finished(procs, opts):
             return None
         foreign = watch.poll(doubled_only=True)
         if foreign:  # another graph under our names: as in the run, stop, exit 3, no metrics
